@@ -34,7 +34,7 @@ import zipfile
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
-from typing import Any, Callable, Optional, Union
+from typing import Any, Callable
 
 import numpy as np
 
@@ -104,7 +104,7 @@ def held_out_seeds(n: int, base: int = HELD_OUT_SEED_BASE) -> list[int]:
     return [int(base) + i for i in range(int(n))]
 
 
-def evaluation_config(long_route: bool = False, overrides: Optional[dict[str, Any]] = None) -> dict[str, Any]:
+def evaluation_config(long_route: bool = False, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     """Env config for evaluation.
 
     Random reference redraws are off (the reference changes only through reference
@@ -119,9 +119,12 @@ def evaluation_config(long_route: bool = False, overrides: Optional[dict[str, An
     config: dict[str, Any] = {"reference_redraw_rate": 0.0}
     if long_route:
         config["route_length"] = LONG_ROUTE_LENGTH
-        if "junctions" in default and default.get("route_length"):
-            per_m = float(default["junctions"]) / float(default["route_length"])
-            config["junctions"] = max(1, int(round(per_m * LONG_ROUTE_LENGTH))) if default["junctions"] else 0
+        if default.get("junctions"):
+            # as many junctions as surely fit: the first within first_junction_range, then at most
+            # junction_spacing[1] apart
+            first = float(default.get("first_junction_range", (0.0, 0.0))[1])
+            spacing = float(default.get("junction_spacing", (500.0, 500.0))[1])
+            config["junctions"] = int((LONG_ROUTE_LENGTH - first) // spacing) + 1
         v_low = float(default.get("desired_speed_range", (8.0, 15.0))[0])
         config["duration"] = math.ceil(2.0 * LONG_ROUTE_LENGTH / max(v_low, 1.0))
     config.update(overrides or {})
@@ -136,12 +139,16 @@ def _as_action_fn(agent: Agent) -> Callable[[np.ndarray], np.ndarray]:
         return lambda obs: agent.predict(obs, deterministic=True)[0]
     if callable(agent):
         return agent
-    raise TypeError(f"agent must be an SB3 model (with .predict) or a callable obs -> action, got {type(agent)!r}")
+    raise TypeError(
+        f"agent must be an SB3 model (with .predict) or a callable obs -> action, got {type(agent)!r}"
+    )
 
 
 def _info_float(info: dict[str, Any], key: str) -> float:
     if key not in info:
-        raise KeyError(f"env info has no {key!r}: evaluation needs a multilane-v0 style env (keys: {sorted(info)})")
+        raise KeyError(
+            f"env info has no {key!r}: evaluation needs a multilane-v0 style env (keys: {sorted(info)})"
+        )
     return float(info[key])
 
 
@@ -150,9 +157,9 @@ def rollout_episode(
     agent: Agent,
     seed: int,
     episode: int = 0,
-    selector: Optional[ReferenceSelector] = None,
-    max_steps: Optional[int] = None,
-    on_step: Optional[Callable[[int], None]] = None,
+    selector: ReferenceSelector | None = None,
+    max_steps: int | None = None,
+    on_step: Callable[[int], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Run one deterministic episode from ``env.reset(seed=seed)``; one record per step.
 
@@ -269,7 +276,9 @@ def compute_metrics(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
         col = np.array([float(r[name]) for r in records], dtype=np.float64)
         if not np.all(np.isfinite(col)):
             bad = next(r for r in records if not math.isfinite(float(r[name])))
-            raise ValueError(f"non-finite {name}={bad[name]!r} in episode {bad['episode']} step {bad['step']}")
+            raise ValueError(
+                f"non-finite {name}={bad[name]!r} in episode {bad['episode']} step {bad['step']}"
+            )
         return col
 
     speed, e_v, e_y, e_phi, cost = (column(k) for k in ("speed", "e_v", "e_y", "e_phi", "cost"))
@@ -342,7 +351,7 @@ class EvaluationResult:
     records: list[dict[str, Any]] = field(repr=False)
 
 
-def _make_env(env_id: str, config: dict[str, Any], render_mode: Optional[str] = None) -> Any:
+def _make_env(env_id: str, config: dict[str, Any], render_mode: str | None = None) -> Any:
     import gymnasium as gym
 
     import sb3_dsach  # noqa: F401  (registers multilane-v0)
@@ -370,7 +379,7 @@ def _worker_init(agent_blob: tuple[str, Any], env_id: str, config: dict[str, Any
     _WORKER["selector"] = ReferenceSelector(agent, **options) if selection["enabled"] else None
 
 
-def _worker_run(job: tuple[int, int, Optional[int]]) -> list[dict[str, Any]]:
+def _worker_run(job: tuple[int, int, int | None]) -> list[dict[str, Any]]:
     episode, seed, max_steps = job
     return rollout_episode(_WORKER["env"], _WORKER["agent"], seed, episode, _WORKER["selector"], max_steps)
 
@@ -388,14 +397,14 @@ def evaluate_policy_scenarios(
     agent: Agent,
     n_episodes: int = 50,
     env_id: str = ENV_ID,
-    env_config: Optional[dict[str, Any]] = None,
-    seeds: Optional[Sequence[int]] = None,
+    env_config: dict[str, Any] | None = None,
+    seeds: Sequence[int] | None = None,
     reference_selection: bool = True,
     selection_period: int = 10,
     hysteresis: float = 0.01,
-    cost_weight: Optional[float] = None,
+    cost_weight: float | None = None,
     n_envs: int = 1,
-    max_steps: Optional[int] = None,
+    max_steps: int | None = None,
     progress: bool = True,
     env: Any = None,
 ) -> EvaluationResult:
@@ -427,7 +436,9 @@ def evaluate_policy_scenarios(
         if n_envs == 1:
             own_env = env is None
             env = _make_env(env_id, config) if own_env else env
-            selector = ReferenceSelector(agent, selection_period, hysteresis, cost_weight) if selection else None
+            selector = (
+                ReferenceSelector(agent, selection_period, hysteresis, cost_weight) if selection else None
+            )
             try:
                 for episode, seed in enumerate(seeds):
                     records = rollout_episode(env, agent, seed, episode, selector, max_steps)
@@ -487,7 +498,7 @@ def _algo_name(model: Any) -> str:
     return {"dsach": "dsach", "dsac": "dsac", "dsaclag": "dsac_lag", "sac": "sac"}.get(name, name)
 
 
-def detect_algo(path: Union[str, os.PathLike]) -> str:
+def detect_algo(path: str | os.PathLike) -> str:
     """Guess the algorithm of a saved SB3 zip from the parameters it stores."""
     try:
         with zipfile.ZipFile(path) as archive:
@@ -508,7 +519,7 @@ def detect_algo(path: Union[str, os.PathLike]) -> str:
     )
 
 
-def load_model(path: Any, algo: Optional[str] = None, device: str = "auto") -> Any:
+def load_model(path: Any, algo: str | None = None, device: str = "auto") -> Any:
     """Load a saved model for inference, without allocating its full replay buffer.
 
     :param path: a .zip path (or a file-like object holding one).
@@ -524,11 +535,12 @@ def load_model(path: Any, algo: Optional[str] = None, device: str = "auto") -> A
         if not isinstance(path, str):
             raise ValueError("algo is required when loading from a file object")
         algo = detect_algo(path)
-    cls = _algo_class(algo)
-    return cls.load(path, device=device, custom_objects={"buffer_size": 1, "learning_starts": 0})
+    from sb3_dsach.loading import load_for_inference
+
+    return load_for_inference(path, _algo_class(algo), device=device)
 
 
-def write_results(result: EvaluationResult, out_dir: Union[str, os.PathLike], extra: Optional[dict] = None) -> dict:
+def write_results(result: EvaluationResult, out_dir: str | os.PathLike, extra: dict | None = None) -> dict:
     """Write ``out_dir/metrics.json`` and ``out_dir/steps.csv``; returns their paths."""
     os.makedirs(out_dir, exist_ok=True)
     metrics_path = os.path.join(out_dir, "metrics.json")
@@ -544,7 +556,7 @@ def write_results(result: EvaluationResult, out_dir: Union[str, os.PathLike], ex
     return {"metrics": metrics_path, "steps": steps_path}
 
 
-def read_steps(path: Union[str, os.PathLike]) -> dict[str, np.ndarray]:
+def read_steps(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """Columns of a ``steps.csv`` as float arrays (numeric columns) or string arrays."""
     with open(path, newline="") as fh:
         rows = list(csv.DictReader(fh))
@@ -579,21 +591,35 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--n-envs", type=int, default=1, help="worker processes, one episode at a time each")
     parser.add_argument(
-        "--no-reference-selection", action="store_true", help="keep the env's reference (no action preferences)"
+        "--no-reference-selection",
+        action="store_true",
+        help="keep the env's reference (no action preferences)",
     )
-    parser.add_argument("--algo", choices=["dsach", "dsac", "dsac_lag", "sac"], default=None, help="default: detected")
-    parser.add_argument("--selection-period", type=int, default=10, help="steps between reference choices (10 = 1 s)")
-    parser.add_argument("--hysteresis", type=float, default=0.01, help="relative switching margin (default 0.01)")
-    parser.add_argument("--cost-weight", type=float, default=None, help="lambda in Q_r - lambda Q_c (default: model's)")
+    parser.add_argument(
+        "--algo", choices=["dsach", "dsac", "dsac_lag", "sac"], default=None, help="default: detected"
+    )
+    parser.add_argument(
+        "--selection-period", type=int, default=10, help="steps between reference choices (10 = 1 s)"
+    )
+    parser.add_argument(
+        "--hysteresis", type=float, default=0.01, help="relative switching margin (default 0.01)"
+    )
+    parser.add_argument(
+        "--cost-weight", type=float, default=None, help="lambda in Q_r - lambda Q_c (default: model's)"
+    )
     parser.add_argument("--seed-base", type=int, default=HELD_OUT_SEED_BASE, help="first scenario seed")
-    parser.add_argument("--max-steps", type=int, default=None, help="cap on steps per episode (counts as time-out)")
-    parser.add_argument("--env-config", type=json.loads, default=None, help="JSON dict of env config overrides")
+    parser.add_argument(
+        "--max-steps", type=int, default=None, help="cap on steps per episode (counts as time-out)"
+    )
+    parser.add_argument(
+        "--env-config", type=json.loads, default=None, help="JSON dict of env config overrides"
+    )
     parser.add_argument("--device", default="auto")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """``python -m sb3_dsach evaluate``."""
     args = build_parser().parse_args(argv)
     if args.seed_base < HELD_OUT_SEED_BASE:

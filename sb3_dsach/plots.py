@@ -20,7 +20,7 @@ import csv
 import json
 import os
 from collections.abc import Sequence
-from typing import Optional, Union
+from typing import Union
 
 import numpy as np
 
@@ -37,15 +37,33 @@ PathLike = Union[str, os.PathLike]
 
 # file name -> (column, scale, x label, density unit, title) for the 1-D histograms
 _HISTOGRAMS = {
-    "stats_lateral_error.png": ("e_y", 1.0, "lateral tracking error $e_y$ [m]", "1/m", "Lateral position tracking error"),
+    "stats_lateral_error.png": (
+        "e_y",
+        1.0,
+        "lateral tracking error $e_y$ [m]",
+        "1/m",
+        "Lateral position tracking error",
+    ),
     "stats_heading_error.png": (
-        "e_phi", 180.0 / np.pi, "heading tracking error $e_\\varphi$ [deg]", "1/deg", "Heading angle tracking error"
+        "e_phi",
+        180.0 / np.pi,
+        "heading tracking error $e_\\varphi$ [deg]",
+        "1/deg",
+        "Heading angle tracking error",
     ),
     "stats_acceleration.png": (
-        "a_x", 1.0, "longitudinal acceleration $a_x$ [m/s$^2$]", "s$^2$/m", "Longitudinal acceleration"
+        "a_x",
+        1.0,
+        "longitudinal acceleration $a_x$ [m/s$^2$]",
+        "s$^2$/m",
+        "Longitudinal acceleration",
     ),
     "stats_steering.png": (
-        "delta", 180.0 / np.pi, "front-wheel steering angle $\\delta$ [deg]", "1/deg", "Front-wheel steering angle"
+        "delta",
+        180.0 / np.pi,
+        "front-wheel steering angle $\\delta$ [deg]",
+        "1/deg",
+        "Front-wheel steering angle",
     ),
 }
 # file name -> ((x column, scale, label), (y column, scale, label), density unit, title)
@@ -130,10 +148,10 @@ def group_curves(
 
 def plot_training_curves(
     run_dirs: Sequence[PathLike],
-    labels: Optional[Sequence[str]] = None,
+    labels: Sequence[str] | None = None,
     out: PathLike = "training_curves.png",
     band: str = "minmax",
-    title: Optional[str] = None,
+    title: str | None = None,
 ) -> str:
     """Arrival rate and collision rate vs environment steps, one line (+ band) per label."""
     plt = _pyplot()
@@ -141,14 +159,25 @@ def plot_training_curves(
     curves = [read_eval_curve(d) for d in run_dirs]
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
     band_name = "min-max" if band == "minmax" else "$\\pm$1 std"
-    for ax, (key, name) in zip(axes, (("arrival_rate", "Arrival rate"), ("collision_rate", "Collision rate"))):
+    for ax, (key, name) in zip(
+        axes, (("arrival_rate", "Arrival rate"), ("collision_rate", "Collision rate"))
+    ):
         for i, (label, g) in enumerate(group_curves(curves, labels, key, band).items()):
             color = f"C{i}"
             n = int(g["n_runs"])
-            ax.plot(g["steps"], g["mean"], color=color, lw=2, marker="o" if len(g["steps"]) < 30 else None,
-                    ms=3, label=f"{label} (mean of {n} run{'s' if n > 1 else ''})")
+            ax.plot(
+                g["steps"],
+                g["mean"],
+                color=color,
+                lw=2,
+                marker="o" if len(g["steps"]) < 30 else None,
+                ms=3,
+                label=f"{label} (mean of {n} run{'s' if n > 1 else ''})",
+            )
             if n > 1:
-                ax.fill_between(g["steps"], g["low"], g["high"], color=color, alpha=0.2, label=f"{label} {band_name}")
+                ax.fill_between(
+                    g["steps"], g["low"], g["high"], color=color, alpha=0.2, label=f"{label} {band_name}"
+                )
         ax.set_xlabel("environment steps")
         ax.set_ylabel(f"{name.lower()} [fraction of episodes]")
         ax.set_ylim(-0.03, 1.03)
@@ -173,7 +202,9 @@ def _load_steps(eval_dir: PathLike) -> tuple[dict[str, np.ndarray], str]:
     eval_dir = os.fspath(eval_dir)
     steps_path = os.path.join(eval_dir, "steps.csv") if os.path.isdir(eval_dir) else eval_dir
     if not os.path.isfile(steps_path):
-        raise FileNotFoundError(f"no steps.csv at {steps_path!r} (run `python -m sb3_dsach evaluate ... --out DIR`)")
+        raise FileNotFoundError(
+            f"no steps.csv at {steps_path!r} (run `python -m sb3_dsach evaluate ... --out DIR`)"
+        )
     columns = read_steps(steps_path)
     metrics_path = os.path.join(os.path.dirname(steps_path), "metrics.json")
     subtitle = f"{len(columns['step'])} steps"
@@ -185,8 +216,14 @@ def _load_steps(eval_dir: PathLike) -> tuple[dict[str, np.ndarray], str]:
 
 
 def _hist(ax, values: np.ndarray, xlabel: str, unit: str, title: str, bins: int = 60) -> None:
-    ax.hist(values, bins=bins, density=True, color="C0", alpha=0.85,
-            label=f"mean {values.mean():.3g}, std {values.std():.3g}\np95 |.| {np.percentile(np.abs(values), 95):.3g}")
+    ax.hist(
+        values,
+        bins=bins,
+        density=True,
+        color="C0",
+        alpha=0.85,
+        label=f"mean {values.mean():.3g}, std {values.std():.3g}\np95 |.| {np.percentile(np.abs(values), 95):.3g}",
+    )
     ax.set_xlabel(xlabel)
     ax.set_ylabel(f"probability density [{unit}]")
     ax.set_title(title)
@@ -209,7 +246,7 @@ def _hist2d(
     ax.legend(loc="upper right", fontsize=8)
 
 
-def plot_statistics(eval_dir: PathLike, out_dir: Optional[PathLike] = None) -> list[str]:
+def plot_statistics(eval_dir: PathLike, out_dir: PathLike | None = None) -> list[str]:
     """The paper's statistics figures from ``eval_dir/steps.csv``; one PNG each plus an overview.
 
     Returns the written paths (:data:`STAT_FIGURES` under ``out_dir``, default ``eval_dir``).
@@ -255,17 +292,21 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="figure", required=True)
     curves = sub.add_parser("curves", help="arrival / collision rate vs env steps from runs' eval_curve.csv")
     curves.add_argument("runs", nargs="+", help="run directories (containing eval_curve.csv) or csv files")
-    curves.add_argument("--labels", nargs="+", default=None, help="one label per run; equal labels = seeds of one method")
+    curves.add_argument(
+        "--labels", nargs="+", default=None, help="one label per run; equal labels = seeds of one method"
+    )
     curves.add_argument("--out", required=True, help="output PNG file")
     curves.add_argument("--band", choices=["minmax", "std"], default="minmax", help="spread over seeds")
     curves.add_argument("--title", default=None)
     stats = sub.add_parser("stats", help="histograms and joint distributions from an evaluation's steps.csv")
-    stats.add_argument("eval_dir", help="directory written by `python -m sb3_dsach evaluate` (or its steps.csv)")
+    stats.add_argument(
+        "eval_dir", help="directory written by `python -m sb3_dsach evaluate` (or its steps.csv)"
+    )
     stats.add_argument("--out", default=None, help="output directory (default: EVAL_DIR)")
     return parser
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """``python -m sb3_dsach plot curves|stats ...``."""
     parser = build_parser()
     args = parser.parse_args(argv)

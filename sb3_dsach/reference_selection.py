@@ -23,7 +23,7 @@ the little state (step counter, last values) and talks to the model and the env.
 from __future__ import annotations
 
 import math
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
@@ -39,16 +39,18 @@ __all__ = [
 ]
 
 
-def _check_values(values: dict[str, Optional[float]]) -> None:
+def _check_values(values: dict[str, float | None]) -> None:
     unknown = set(values) - set(CANDIDATES)
     if unknown:
-        raise ValueError(f"unknown reference candidate(s) {sorted(unknown)}; expected a subset of {CANDIDATES}")
+        raise ValueError(
+            f"unknown reference candidate(s) {sorted(unknown)}; expected a subset of {CANDIDATES}"
+        )
     for key, value in values.items():
         if value is not None and not math.isfinite(value):
             raise ValueError(f"preference value of {key!r} is {value!r}; values must be finite or None")
 
 
-def choose_reference(current: str, values: dict[str, Optional[float]], hysteresis: float) -> str:
+def choose_reference(current: str, values: dict[str, float | None], hysteresis: float) -> str:
     """Pick the reference to follow next.
 
     :param current: the candidate currently followed ("left", "keep" or "right",
@@ -78,7 +80,7 @@ def choose_reference(current: str, values: dict[str, Optional[float]], hysteresi
     return best if valid[best] > valid[current] + margin else current
 
 
-def normalise_preferences(values: dict[str, Optional[float]]) -> dict[str, float]:
+def normalise_preferences(values: dict[str, float | None]) -> dict[str, float]:
     """Scale preference values to [0, 1] for the bars drawn on rendered frames.
 
     The best valid candidate gets 1, the worst 0 (min-max over the valid ones); with a
@@ -96,7 +98,7 @@ def normalise_preferences(values: dict[str, Optional[float]]) -> dict[str, float
     return out
 
 
-def critic_values(model: Any, observations: np.ndarray, cost_weight: Optional[float] = None) -> np.ndarray:
+def critic_values(model: Any, observations: np.ndarray, cost_weight: float | None = None) -> np.ndarray:
     """value = Q_r(o, pi(o)) - lambda Q_c(o, pi(o)) for a batch of raw observations.
 
     Works with DSAC-H / DSACLag (``policy.reward_value`` and ``policy.cost_value``),
@@ -130,11 +132,11 @@ def critic_values(model: Any, observations: np.ndarray, cost_weight: Optional[fl
 
 
 def preference_values(
-    model: Any, candidates: dict[str, Optional[np.ndarray]], cost_weight: Optional[float] = None
-) -> dict[str, Optional[float]]:
+    model: Any, candidates: dict[str, np.ndarray | None], cost_weight: float | None = None
+) -> dict[str, float | None]:
     """Preference value per candidate observation (``None`` stays ``None``); one batched critic call."""
     keys = [k for k in CANDIDATES if candidates.get(k) is not None]
-    values: dict[str, Optional[float]] = {k: None for k in CANDIDATES}
+    values: dict[str, float | None] = {k: None for k in CANDIDATES}
     if keys:
         batch = np.stack([np.asarray(candidates[k], dtype=np.float32) for k in keys])
         for key, value in zip(keys, critic_values(model, batch, cost_weight)):
@@ -152,7 +154,7 @@ class ReferenceSelector:
     """
 
     def __init__(
-        self, model: Any, period: int = 10, hysteresis: float = 0.01, cost_weight: Optional[float] = None
+        self, model: Any, period: int = 10, hysteresis: float = 0.01, cost_weight: float | None = None
     ) -> None:
         if int(period) != period or period < 1:
             raise ValueError(f"period must be an integer >= 1, got {period!r}")
@@ -167,7 +169,7 @@ class ReferenceSelector:
     def reset(self) -> None:
         """Forget the step counter and the last values (call at episode start)."""
         self.step_count = 0
-        self.values: dict[str, Optional[float]] = {k: None for k in CANDIDATES}
+        self.values: dict[str, float | None] = {k: None for k in CANDIDATES}
 
     def maybe_select(self, env: Any, obs: np.ndarray, current: str) -> np.ndarray:
         """Every ``period`` calls: evaluate the candidates, switch the env's reference if

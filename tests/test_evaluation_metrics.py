@@ -112,7 +112,9 @@ def test_bad_records_raise_clear_errors():
     ep[2]["e_y"] = float("nan")
     with pytest.raises(ValueError, match="non-finite e_y"):
         compute_metrics(ep)
-    interleaved = make_episode(0, 2, "arrival") + make_episode(1, 2, "arrival") + make_episode(0, 2, "arrival")
+    interleaved = (
+        make_episode(0, 2, "arrival") + make_episode(1, 2, "arrival") + make_episode(0, 2, "arrival")
+    )
     with pytest.raises(ValueError, match="contiguous"):
         compute_metrics(interleaved)
 
@@ -165,5 +167,13 @@ def test_choose_reference_rejects_bad_input():
 def test_normalise_preferences_to_unit_interval():
     out = normalise_preferences({"left": -10.0, "keep": 30.0, "right": 10.0})
     assert out == pytest.approx({"left": 0.0, "keep": 1.0, "right": 0.5})
-    assert normalise_preferences({"left": None, "keep": 3.0, "right": None}) == {"left": 0.0, "keep": 1.0, "right": 0.0}
-    assert normalise_preferences({"left": 2.0, "keep": 2.0, "right": 2.0}) == {"left": 1.0, "keep": 1.0, "right": 1.0}
+    assert normalise_preferences({"left": None, "keep": 3.0, "right": None}) == {
+        "left": 0.0,
+        "keep": 1.0,
+        "right": 0.0,
+    }
+    assert normalise_preferences({"left": 2.0, "keep": 2.0, "right": 2.0}) == {
+        "left": 1.0,
+        "keep": 1.0,
+        "right": 1.0,
+    }

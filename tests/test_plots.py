@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 
 from sb3_dsach.evaluation import EvaluationResult, compute_metrics, write_results
-from sb3_dsach.plots import STAT_FIGURES, group_curves, main, plot_statistics, plot_training_curves, read_eval_curve
+from sb3_dsach.plots import (
+    STAT_FIGURES,
+    group_curves,
+    main,
+    plot_statistics,
+    plot_training_curves,
+    read_eval_curve,
+)
 
 
 def write_curve(path, steps, arrival, collision):
@@ -43,7 +50,12 @@ def test_training_curves_png(tmp_path):
     for label in ("DSAC", "DSAC-H"):
         for seed in range(2):
             steps = np.arange(0, 50_001, 5_000)
-            write_curve(tmp_path / f"{label}_{seed}", steps, rng.uniform(0, 1, steps.size), rng.uniform(0, 1, steps.size))
+            write_curve(
+                tmp_path / f"{label}_{seed}",
+                steps,
+                rng.uniform(0, 1, steps.size),
+                rng.uniform(0, 1, steps.size),
+            )
             runs.append(tmp_path / f"{label}_{seed}")
             labels.append(label)
     out = tmp_path / "fig" / "curves.png"
@@ -61,11 +73,33 @@ def synthetic_eval(tmp_path, n_steps=600):
     for step in range(1, n_steps + 1):
         e_phi = rng.normal(0, 0.01)
         records.append(
-            {"episode": 0, "seed": 0, "step": step, "t": 0.1 * step, "x": float(step), "speed": 10 + rng.normal(),
-             "v_ref": 10.0, "e_y": rng.normal(0, 0.1), "e_phi": e_phi, "e_v": rng.normal(), "a_x": rng.uniform(-1, 0.8),
-             "delta": -0.5 * e_phi, "reward": 1.0, "cost": 0.0, "event": "normal", "reference": "keep",
-             "pref_left": None, "pref_keep": None, "pref_right": None, "n_vehicles": 0, "crashed": False,
-             "out_of_area": False, "arrived": step == n_steps, "terminated": step == n_steps, "truncated": False}
+            {
+                "episode": 0,
+                "seed": 0,
+                "step": step,
+                "t": 0.1 * step,
+                "x": float(step),
+                "speed": 10 + rng.normal(),
+                "v_ref": 10.0,
+                "e_y": rng.normal(0, 0.1),
+                "e_phi": e_phi,
+                "e_v": rng.normal(),
+                "a_x": rng.uniform(-1, 0.8),
+                "delta": -0.5 * e_phi,
+                "reward": 1.0,
+                "cost": 0.0,
+                "event": "normal",
+                "reference": "keep",
+                "pref_left": None,
+                "pref_keep": None,
+                "pref_right": None,
+                "n_vehicles": 0,
+                "crashed": False,
+                "out_of_area": False,
+                "arrived": step == n_steps,
+                "terminated": step == n_steps,
+                "truncated": False,
+            }
         )
     write_results(EvaluationResult(compute_metrics(records), records), tmp_path / "eval")
     return tmp_path / "eval"
