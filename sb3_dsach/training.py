@@ -1,0 +1,458 @@
+"""``python -m sb3_dsach train``: train DSACH / DSAC / SAC with checkpoints that survive faults.
+
+One run lives in one folder (``--log-dir``)::
+
+    config.yml          the hyper-parameters and options the run was started with
+    0.monitor.csv       episodes (SB3 Monitor; appended to after a resume)
+    progress.csv        the logger's train/ and rollout/ records (progress_from_<steps>.csv after a resume)
+    tb/                 TensorBoard events
+    checkpoints/        atomic checkpoints, see :mod:`sb3_dsach.checkpoint`
+    eval_curve.csv      scenario evaluations during training (multilane-v0, ``--eval-freq``)
+    evaluations.npz     SB3 EvalCallback results (other envs, ``--eval-freq``)
+    model.zip           the final model
+
+Hyper-parameters come from an rl-zoo3 style YAML file (``--conf-file``, the entry named like the
+env, else ``default``), by default ``zoo_configs/<algo>.yml`` of the source checkout; the same
+files drive ``python -m sb3_dsach.zoo train``. This command does not need rl-zoo3 installed.
+
+A run killed at any point (even SIGKILL) continues with the same command plus ``--resume``:
+it reloads the last valid checkpoint (model, optimiser states, entropy coefficient, replay
+buffer, step counter) and trains up to the same total ``--timesteps``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import importlib
+import json
+import os
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+CHECKPOINT_DIRNAME = "checkpoints"
+MODEL_NAME = "model.zip"
+#: algorithm name on the command line -> (module, class)
+ALGORITHMS: dict[str, tuple[str, str]] = {
+    "dsach": ("sb3_dsach.dsac_h", "DSACH"),
+    "dsac": ("sb3_dsach.dsac", "DSAC"),
+    "sac": ("stable_baselines3", "SAC"),
+}
+#: rl-zoo3 YAML keys that need rl-zoo3's ExperimentManager
+ZOO_ONLY_KEYS = ("normalize", "frame_stack", "callback", "vec_env_wrapper", "monitor_kwargs")
+_REPO_CONFIGS = Path(__file__).resolve().parent.parent / "zoo_configs"
+
+
+def algorithm_class(name: str) -> type:
+    """The algorithm class for a command-line name (``dsach``, ``dsac``, ``sac``)."""
+    if name not in ALGORITHMS:
+        raise ValueError(f"unknown algorithm {name!r}; expected one of {sorted(ALGORITHMS)}")
+    module, attr = ALGORITHMS[name]
+    return getattr(importlib.import_module(module), attr)
+
+
+def default_conf_file(algo: str) -> Path | None:
+    """``zoo_configs/<algo>.yml`` of the source checkout, if it exists."""
+    path = _REPO_CONFIGS / f"{algo}.yml"
+    return path if path.is_file() else None
+
+
+def read_hyperparams(conf_file: str | os.PathLike, env_id: str) -> dict[str, Any]:
+    """The entry for ``env_id`` (else ``default``) of an rl-zoo3 style YAML file."""
+    try:
+        import yaml
+    except ImportError as error:  # pragma: no cover - pyyaml comes with the zoo/test extras
+        raise ImportError("--conf-file needs PyYAML: pip install pyyaml") from error
+    with open(conf_file) as handle:
+        table = yaml.safe_load(handle)
+    if not isinstance(table, dict):
+        raise ValueError(f"{conf_file} is not a YAML mapping of env id -> hyper-parameters")
+    if env_id in table:
+        return dict(table[env_id])
+    if "default" in table:
+        return dict(table["default"])
+    raise ValueError(f"no entry for {env_id!r} (and no 'default') in {conf_file}; entries: {sorted(table)}")
+
+
+def parse_overrides(items: list[str] | None) -> dict[str, Any]:
+    """``["batch_size:64", "train_freq:[1, 'step']"]`` -> dict; values are Python literals or strings."""
+    result: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, text = item.partition(":")
+        if not sep or not key:
+            raise ValueError(f"hyper-parameter override {item!r} is not of the form key:value")
+        try:
+            result[key] = ast.literal_eval(text)
+        except (ValueError, SyntaxError):
+            result[key] = text
+    return result
+
+
+def _import_object(dotted: str) -> Any:
+    module, _, name = dotted.rpartition(".")
+    if not module:
+        raise ValueError(f"{dotted!r} is not a dotted path module.Name")
+    return getattr(importlib.import_module(module), name)
+
+
+def _eval_zoo_expression(text: str, key: str) -> Any:
+    # rl-zoo3 writes e.g. policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.GELU)".
+    import torch as th
+    from torch import nn
+
+    try:
+        return eval(text, {"__builtins__": {}}, {"dict": dict, "nn": nn, "th": th, "list": list, "tuple": tuple})
+    except Exception as error:
+        raise ValueError(f"cannot evaluate {key}: {text!r}: {error}") from error
+
+
+def make_wrapper(spec: Any) -> Callable[[gym.Env], gym.Env] | None:
+    """rl-zoo3's ``env_wrapper`` forms: ``"mod.Class"``, ``{"mod.Class": {kwargs}}`` or a list of them."""
+    if spec is None:
+        return None
+    items = spec if isinstance(spec, list) else [spec]
+    wrappers = []
+    for item in items:
+        if isinstance(item, dict):
+            if len(item) != 1:
+                raise ValueError(f"env_wrapper entry {item!r} must have exactly one class name")
+            ((name, kwargs),) = item.items()
+        else:
+            name, kwargs = item, {}
+        wrappers.append((_import_object(name) if isinstance(name, str) else name, kwargs or {}))
+
+    def wrap(env: gym.Env) -> gym.Env:
+        for wrapper_class, kwargs in wrappers:
+            env = wrapper_class(env, **kwargs)
+        return env
+
+    return wrap
+
+
+@dataclass
+class TrainingSetup:
+    """Hyper-parameters split into what the env, the loop and the algorithm constructor need."""
+
+    n_timesteps: int
+    n_envs: int
+    env_wrapper: Callable[[gym.Env], gym.Env] | None
+    env_kwargs: dict[str, Any]
+    algo_kwargs: dict[str, Any] = field(default_factory=dict)
+
+
+def prepare_hyperparams(hyperparams: dict[str, Any], n_actions: int | None = None) -> TrainingSetup:
+    """Turn an rl-zoo3 style entry into a :class:`TrainingSetup` (schedules, wrappers, noise...).
+
+    :param hyperparams: the YAML entry (with overrides applied)
+    :param n_actions: action dimension, needed only for ``noise_type``
+    """
+    params = dict(hyperparams)
+    for key in ZOO_ONLY_KEYS:
+        if key in params:
+            raise ValueError(
+                f"hyper-parameter {key!r} is an rl-zoo3 ExperimentManager feature that "
+                "`python -m sb3_dsach train` does not support; use `python -m sb3_dsach.zoo train`"
+            )
+    if "n_timesteps" not in params:
+        raise ValueError("hyper-parameters have no n_timesteps; pass --timesteps")
+    n_timesteps = int(float(params.pop("n_timesteps")))
+    n_envs = int(params.pop("n_envs", 1))
+    if n_envs < 1:
+        raise ValueError(f"n_envs must be >= 1, got {n_envs}")
+    env_wrapper = make_wrapper(params.pop("env_wrapper", None))
+    env_kwargs = dict(params.pop("env_kwargs", None) or {})
+    params.setdefault("policy", "MlpPolicy")
+
+    for key in ("policy_kwargs", "replay_buffer_kwargs"):
+        if isinstance(params.get(key), str):
+            params[key] = _eval_zoo_expression(params[key], key)
+    if isinstance(params.get("replay_buffer_class"), str):
+        params["replay_buffer_class"] = _import_object(params["replay_buffer_class"])
+    if isinstance(params.get("train_freq"), list):
+        params["train_freq"] = tuple(params["train_freq"])
+    for key, value in list(params.items()):
+        if key.endswith("learning_rate") and isinstance(value, str):
+            kind, _, initial = value.partition("_")
+            if kind != "lin":
+                raise ValueError(f"{key}: {value!r} is not a number or lin_<initial value>")
+            start = float(initial)
+            params[key] = lambda progress_remaining, start=start: progress_remaining * start
+    noise_type = params.pop("noise_type", None)
+    noise_std = params.pop("noise_std", None)
+    if noise_type is not None:
+        from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+        if n_actions is None or noise_std is None:
+            raise ValueError("noise_type needs noise_std and a Box action space")
+        classes = {"normal": NormalActionNoise, "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}
+        if noise_type.strip() not in classes:
+            raise ValueError(f"unknown noise_type {noise_type!r}; expected one of {sorted(classes)}")
+        params["action_noise"] = classes[noise_type.strip()](np.zeros(n_actions), noise_std * np.ones(n_actions))
+    return TrainingSetup(n_timesteps, n_envs, env_wrapper, env_kwargs, params)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``python -m sb3_dsach train`` argument parser."""
+    parser = argparse.ArgumentParser(
+        prog="python -m sb3_dsach train",
+        description="Train DSACH / DSAC / SAC with atomic checkpoints (model + replay buffer) and --resume.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    parser.add_argument("--algo", default="dsach", choices=sorted(ALGORITHMS), help="algorithm")
+    parser.add_argument("--env", default="multilane-v0", help="gymnasium env id (multilane-v0 is registered by sb3_dsach)")
+    parser.add_argument(
+        "--conf-file",
+        default=None,
+        help="rl-zoo3 style YAML hyper-parameters (entry named like --env, else 'default'); "
+        "default: zoo_configs/<algo>.yml of the source checkout",
+    )
+    parser.add_argument(
+        "-params",
+        "--hyperparams",
+        nargs="+",
+        default=None,
+        metavar="KEY:VALUE",
+        help="override hyper-parameters, e.g. learning_starts:1000 batch_size:64",
+    )
+    parser.add_argument("--timesteps", type=int, default=None, help="total env steps (default: n_timesteps of the config)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (env and networks)")
+    parser.add_argument("--log-dir", default=None, help="run folder (default: runs/<algo>_<env>_seed<seed>)")
+    parser.add_argument(
+        "--checkpoint-freq",
+        type=int,
+        default=50_000,
+        help="env steps between atomic checkpoints of model + replay buffer (0: none)",
+    )
+    parser.add_argument("--keep-checkpoints", type=int, default=2, help="checkpoints kept on disk")
+    parser.add_argument(
+        "--no-replay-buffer-checkpoint",
+        action="store_true",
+        help="checkpoint the model only (smaller files; a resume then starts with an empty buffer)",
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run in --log-dir from its last valid checkpoint, up to the same total --timesteps",
+    )
+    parser.add_argument(
+        "--eval-freq",
+        type=int,
+        default=0,
+        help="evaluate every N env steps (0: never): multilane-v0 uses sb3_dsach.callbacks.ScenarioEvalCallback "
+        "(eval_curve.csv), other envs SB3's EvalCallback (evaluations.npz)",
+    )
+    parser.add_argument("--eval-episodes", type=int, default=5, help="episodes (scenarios) per evaluation")
+    parser.add_argument("--vec-env", default="dummy", choices=["dummy", "subproc"], help="VecEnv type for n_envs > 1")
+    parser.add_argument("--device", default="auto", help="torch device")
+    parser.add_argument("--no-tensorboard", action="store_true", help="do not write TensorBoard events")
+    parser.add_argument("--progress-bar", action="store_true", help="show a progress bar (tqdm + rich)")
+    parser.add_argument("--verbose", type=int, default=1, help="0: quiet, 1: training logs")
+    return parser
+
+
+def _make_vec_env(env_id: str, setup: TrainingSetup, seed: int, monitor_dir: str | None, vec_env: str, append: bool):
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    spec = gym.spec(env_id)
+
+    def make_env(**kwargs: Any) -> gym.Env:  # the spec travels to subprocesses, the registry need not
+        return spec.make(**kwargs)
+
+    return make_vec_env(
+        make_env,
+        n_envs=setup.n_envs,
+        seed=seed,
+        env_kwargs=setup.env_kwargs,
+        monitor_dir=monitor_dir,
+        monitor_kwargs={"override_existing": not append},
+        wrapper_class=setup.env_wrapper,
+        vec_env_cls=SubprocVecEnv if vec_env == "subproc" else DummyVecEnv,
+    )
+
+
+def _make_logger(log_dir: Path, start_step: int, verbose: int, tensorboard: bool):
+    from stable_baselines3.common.logger import CSVOutputFormat, HumanOutputFormat, Logger, TensorBoardOutputFormat
+
+    name = "progress.csv" if start_step == 0 else f"progress_from_{start_step}.csv"
+    formats: list[Any] = [CSVOutputFormat(str(log_dir / name))]
+    if verbose >= 1:
+        formats.append(HumanOutputFormat(sys.stdout))
+    if tensorboard:
+        formats.append(TensorBoardOutputFormat(str(log_dir / "tb")))
+    return Logger(str(log_dir), formats)
+
+
+def _eval_callback(args: argparse.Namespace, setup: TrainingSetup, log_dir: Path):
+    every = max(args.eval_freq // setup.n_envs, 1)  # callbacks count vec-env steps
+    if args.env == "multilane-v0":
+        try:
+            from sb3_dsach.callbacks import ScenarioEvalCallback
+        except ImportError as error:
+            print(f"[train] sb3_dsach.callbacks.ScenarioEvalCallback unavailable ({error}); using SB3's EvalCallback")
+        else:
+            print(f"[train] scenario evaluation every {args.eval_freq} steps -> {log_dir / 'eval_curve.csv'}")
+            return ScenarioEvalCallback(
+                eval_freq=every,
+                n_episodes=args.eval_episodes,
+                log_dir=str(log_dir),
+                best_model_save_path=str(log_dir),
+                verbose=args.verbose,
+            )
+    from stable_baselines3.common.callbacks import EvalCallback
+
+    eval_setup = TrainingSetup(1, 1, setup.env_wrapper, setup.env_kwargs)
+    eval_env = _make_vec_env(args.env, eval_setup, args.seed + 1_000_003, None, "dummy", append=False)
+    print(f"[train] SB3 EvalCallback every {args.eval_freq} steps -> {log_dir / 'evaluations.npz'}")
+    return EvalCallback(
+        eval_env,
+        n_eval_episodes=args.eval_episodes,
+        eval_freq=every,
+        log_path=str(log_dir),
+        best_model_save_path=str(log_dir),
+        verbose=args.verbose,
+    )
+
+
+def train(args: argparse.Namespace) -> Any:
+    """Run (or resume) one training run as described by parsed command-line ``args``; return the model."""
+    import sb3_dsach  # noqa: F401  (registers multilane-v0)
+    from stable_baselines3.common.callbacks import CallbackList
+
+    from sb3_dsach.checkpoint import (
+        AtomicCheckpointCallback,
+        CheckpointError,
+        find_latest_checkpoint,
+        list_checkpoints,
+        load_checkpoint,
+        remove_stale_temporaries,
+    )
+
+    for name in ("checkpoint_freq", "eval_freq"):
+        if getattr(args, name) < 0:
+            raise ValueError(f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}")
+    if args.keep_checkpoints < 1:
+        raise ValueError(f"--keep-checkpoints must be >= 1, got {args.keep_checkpoints}")
+    if args.eval_episodes < 1:
+        raise ValueError(f"--eval-episodes must be >= 1, got {args.eval_episodes}")
+    if args.timesteps is not None and args.timesteps < 1:
+        raise ValueError(f"--timesteps must be >= 1, got {args.timesteps}")
+    algo_class = algorithm_class(args.algo)
+    if args.env not in gym.envs.registry:
+        raise ValueError(f"env {args.env!r} is not registered with gymnasium")
+
+    conf_file = args.conf_file if args.conf_file is not None else default_conf_file(args.algo)
+    if conf_file is not None:
+        hyperparams = read_hyperparams(conf_file, args.env)
+        print(f"[train] hyper-parameters for {args.env} from {conf_file}")
+    else:
+        hyperparams = {"policy": "MlpPolicy"}
+        print(f"[train] no --conf-file and no zoo_configs/{args.algo}.yml: {algo_class.__name__} defaults")
+    hyperparams.update(parse_overrides(args.hyperparams))
+    if args.timesteps is not None:
+        hyperparams["n_timesteps"] = args.timesteps
+    n_actions = None
+    if hyperparams.get("noise_type") is not None:
+        probe = gym.make(args.env)
+        n_actions = int(np.prod(probe.action_space.shape))
+        probe.close()
+    setup = prepare_hyperparams(hyperparams, n_actions)
+
+    log_dir = Path(args.log_dir or f"runs/{args.algo}_{args.env}_seed{args.seed}")
+    checkpoint_dir = log_dir / CHECKPOINT_DIRNAME
+    info = None
+    if args.resume:
+        remove_stale_temporaries(checkpoint_dir)
+        info = find_latest_checkpoint(checkpoint_dir, verbose=args.verbose)
+        if info is None:
+            raise CheckpointError(f"--resume: no checkpoint in {checkpoint_dir}")
+    elif list_checkpoints(checkpoint_dir):
+        raise CheckpointError(
+            f"{checkpoint_dir} already holds checkpoints: pass --resume to continue that run, or another --log-dir"
+        )
+    log_dir.mkdir(parents=True, exist_ok=True)
+    start_step = info.timesteps if info is not None else 0
+
+    if info is None:
+        record = {"args": vars(args), "conf_file": str(conf_file) if conf_file else None, "hyperparams": hyperparams}
+        (log_dir / "config.yml").write_text(_dump_yaml(record))
+
+    env = _make_vec_env(args.env, setup, args.seed + start_step, str(log_dir), args.vec_env, append=info is not None)
+    tensorboard = not args.no_tensorboard and _has_tensorboard()
+    if info is not None:
+        model = load_checkpoint(info, algo_class, env=env, device=args.device, verbose=args.verbose)
+        model.set_random_seed(args.seed + model.num_timesteps)
+        print(f"[train] resumed from {info.manifest_path}: {model.num_timesteps} steps, "
+              f"replay buffer {_buffer_size(model)} transitions")
+    else:
+        model = algo_class(env=env, seed=args.seed, verbose=args.verbose, device=args.device, **setup.algo_kwargs)
+    model.set_logger(_make_logger(log_dir, start_step, args.verbose, tensorboard))
+
+    callbacks = []
+    if args.checkpoint_freq > 0:
+        callbacks.append(
+            AtomicCheckpointCallback(
+                save_freq=args.checkpoint_freq,
+                save_path=checkpoint_dir,
+                keep_last=args.keep_checkpoints,
+                save_replay_buffer=not args.no_replay_buffer_checkpoint,
+                extra={"env": args.env, "algo": args.algo, "seed": args.seed},
+                verbose=args.verbose,
+            )
+        )
+    if args.eval_freq > 0:
+        callbacks.append(_eval_callback(args, setup, log_dir))
+
+    remaining = setup.n_timesteps - model.num_timesteps
+    if remaining > 0:
+        model.learn(
+            remaining,
+            callback=CallbackList(callbacks),
+            reset_num_timesteps=info is None,
+            progress_bar=args.progress_bar,
+        )
+    else:
+        print(f"[train] already at {model.num_timesteps} >= {setup.n_timesteps} steps: nothing to train")
+    model.save(log_dir / MODEL_NAME)
+    env.close()
+    print(f"[train] {model.num_timesteps} steps; model saved to {log_dir / MODEL_NAME}")
+    return model
+
+
+def _buffer_size(model: Any) -> int | None:
+    buffer = getattr(model, "replay_buffer", None)
+    return None if buffer is None else int(buffer.size())
+
+
+def _has_tensorboard() -> bool:
+    try:
+        import tensorboard  # noqa: F401
+    except ImportError:
+        print("[train] tensorboard is not installed: no TensorBoard events (pip install tensorboard)")
+        return False
+    return True
+
+
+def _dump_yaml(record: dict[str, Any]) -> str:
+    try:
+        import yaml
+    except ImportError:  # pragma: no cover
+        return json.dumps(record, indent=2, default=str)
+    return yaml.safe_dump(json.loads(json.dumps(record, default=str)), sort_keys=False)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``python -m sb3_dsach train``."""
+    args = build_parser().parse_args(argv)
+    train(args)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
