@@ -1,0 +1,119 @@
+"""The 93-float observation (pure functions).
+
+Order: ``o_b`` (2) | ``o_ego`` (7) | ``o_ref`` (4 previews x 5) | ``o_sur`` (M = 8 slots x 8).
+Every feature is multiplied by a fixed scale from ``config["observation_scales"]``
+(:func:`observation_scale_vector`); dividing by that vector gives SI values back.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+N_SURROUNDING = 8
+SUR_FEATURES = 8
+OBS_SIZE = 2 + 7 + 4 * 5 + N_SURROUNDING * SUR_FEATURES  # 93
+
+#: Start index of each block in the observation vector.
+BLOCKS = {"o_b": 0, "o_ego": 2, "o_ref": 9, "o_sur": 29}
+
+
+def observation_scale_vector(scales: Mapping[str, float]) -> np.ndarray:
+    """The per-feature scale of each of the 93 entries."""
+    o_b = [scales["d"]] * 2
+    o_ego = [scales["v_x"], scales["v_y"], scales["r"], scales["delta"], scales["a_x"], scales["delta"], scales["a_x"]]
+    o_ref = [scales["ref_x"], scales["ref_y"], scales["ref_trig"], scales["ref_trig"], scales["ref_v"]] * 4
+    o_sur = [
+        scales["sur_x"],
+        scales["sur_y"],
+        scales["sur_trig"],
+        scales["sur_trig"],
+        scales["sur_v"],
+        scales["sur_size"],
+        scales["sur_size"],
+        scales["mask"],
+    ] * N_SURROUNDING
+    vec = np.array(o_b + o_ego + o_ref + o_sur, dtype=np.float64)
+    assert vec.size == OBS_SIZE
+    return vec
+
+
+def wrap_to_pi(angle: float) -> float:
+    """Angle in [-pi, pi)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def reference_errors(
+    y: float, phi: float, u: float, y_ref: float, v_ref: float, previews: Sequence[float]
+) -> list[float]:
+    """``o_ref`` for a straight reference lane (heading 0, centre ``y_ref``) driven at ``v_ref``.
+
+    The preview-0 reference point is the ego's projection on the lane; the point at
+    preview time t is ``v_ref t`` further along. For each preview: the ego's position in
+    that point's Frenet frame (x along, y across), cos / sin of the heading error, and
+    the speed error ``u - v_ref``.
+    """
+    e_y = y - y_ref
+    e_phi = wrap_to_pi(phi)
+    c, s = math.cos(e_phi), math.sin(e_phi)
+    e_v = u - v_ref
+    out: list[float] = []
+    for t in previews:
+        out += [-v_ref * t, e_y, c, s, e_v]
+    return out
+
+
+def to_ego_frame(
+    dx: np.ndarray, dy: np.ndarray, heading: np.ndarray, phi: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """World offsets and headings -> ego-frame (x forward, y left) and relative heading."""
+    c, s = math.cos(phi), math.sin(phi)
+    return dx * c + dy * s, -dx * s + dy * c, heading - phi
+
+
+def surrounding_block(
+    x_e: np.ndarray,
+    y_e: np.ndarray,
+    h_rel: np.ndarray,
+    speed: np.ndarray,
+    length: np.ndarray,
+    width: np.ndarray,
+    perception: float,
+    m: int = N_SURROUNDING,
+) -> np.ndarray:
+    """``o_sur``: the ``m`` nearest vehicles within ``perception`` (centre distance), nearest first.
+
+    Each slot is ``x, y, cos, sin, speed, length, width, mask``; empty slots are zeros.
+    """
+    out = np.zeros((m, SUR_FEATURES))
+    if x_e.size:
+        d2 = x_e * x_e + y_e * y_e
+        idx = np.flatnonzero(d2 <= perception * perception)
+        if idx.size:
+            idx = idx[np.argsort(d2[idx], kind="stable")[:m]]
+            k = idx.size
+            h = h_rel[idx]
+            out[:k, 0] = x_e[idx]
+            out[:k, 1] = y_e[idx]
+            out[:k, 2] = np.cos(h)
+            out[:k, 3] = np.sin(h)
+            out[:k, 4] = speed[idx]
+            out[:k, 5] = length[idx]
+            out[:k, 6] = width[idx]
+            out[:k, 7] = 1.0
+    return out.reshape(-1)
+
+
+def assemble(
+    o_b: Sequence[float], o_ego: Sequence[float], o_ref: Sequence[float], o_sur: np.ndarray, scale: np.ndarray
+) -> np.ndarray:
+    """Concatenate the blocks and apply the scales -> float32 vector of 93."""
+    vec = np.empty(OBS_SIZE)
+    vec[0:2] = o_b
+    vec[2:9] = o_ego
+    vec[9:29] = o_ref
+    vec[29:] = o_sur
+    vec *= scale
+    return vec.astype(np.float32)

@@ -1,0 +1,126 @@
+"""Reward and safety-cost terms, and the collision test (pure functions).
+
+Reward (per step, ``h`` = Huber loss with delta 1, errors at preview 0)::
+
+    r_trac = -rho_y h(e_y) - rho_v h(e_v) - rho_phi h(e_phi)
+    r_act  = -rho_acc a_x^2 - rho_delta delta^2
+    r_comf = -rho_r h(r) - rho_acc (Delta a_x)^2 - rho_delta (Delta delta)^2
+    r_live = 12
+
+Cost (per step, >= 0): positions of the other vehicles in the ego frame, bumper gaps
+``gap_x = max(|x| - (L_ego + L) / 2, 0)``, ``gap_y = max(|y| - (W_ego + W) / 2, 0)``; the
+worst vehicle of each term::
+
+    c_front = rho_ft (1 - tanh(gap_x / (max(v_x, v_eps) dt_ft)))   0 <= x <= d_front, |y| <= d_side
+    c_space = rho_fs (1 - tanh(gap_x / d_st))                       same front area
+            + rho_ss (1 - tanh(gap_y / d_ss))                       longitudinal overlap (alongside)
+    c_b     = rho_b  (1 - tanh(max(min(d_left, d_right), 0) / d_b))
+
+plus ``collision`` (100) and ``out_of_area`` (400) penalties.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+
+
+def huber(x: float, delta: float = 1.0) -> float:
+    """Huber loss: x^2 / 2 for |x| <= delta, delta (|x| - delta / 2) beyond."""
+    a = abs(x)
+    return 0.5 * a * a if a <= delta else delta * (a - 0.5 * delta)
+
+
+def reward_terms(
+    e_y: float,
+    e_v: float,
+    e_phi: float,
+    r: float,
+    a_x: float,
+    delta: float,
+    d_a_x: float,
+    d_delta: float,
+    weights: Mapping[str, float],
+) -> dict[str, float]:
+    """The paper's reward terms; ``reward`` is their sum."""
+    r_trac = -weights["rho_y"] * huber(e_y) - weights["rho_v"] * huber(e_v) - weights["rho_phi"] * huber(e_phi)
+    r_act = -weights["rho_acc"] * a_x * a_x - weights["rho_delta"] * delta * delta
+    r_comf = -weights["rho_r"] * huber(r) - weights["rho_acc"] * d_a_x * d_a_x - weights["rho_delta"] * d_delta * d_delta
+    r_live = weights["r_live"]
+    return {
+        "r_trac": r_trac,
+        "r_act": r_act,
+        "r_comf": r_comf,
+        "r_live": r_live,
+        "reward": r_trac + r_act + r_comf + r_live,
+    }
+
+
+def cost_terms(
+    x_e: np.ndarray,
+    y_e: np.ndarray,
+    length: np.ndarray,
+    width: np.ndarray,
+    ego_length: float,
+    ego_width: float,
+    v_x: float,
+    d_left: float,
+    d_right: float,
+    weights: Mapping[str, float],
+) -> dict[str, float]:
+    """Safety cost terms (without the collision / out-of-area penalties).
+
+    Returns ``c_front``, ``c_space_front``, ``c_space_side``, ``c_space`` (their sum),
+    ``c_b`` and ``front_gap`` (smallest front bumper gap in the front area, inf if none).
+    """
+    c_front = c_space_front = c_space_side = 0.0
+    front_gap = math.inf
+    if x_e.size:
+        half_l = 0.5 * (ego_length + length)
+        gap_x = np.maximum(np.abs(x_e) - half_l, 0.0)
+        front = (x_e >= 0.0) & (x_e <= weights["d_front"]) & (np.abs(y_e) <= weights["d_side"])
+        if front.any():
+            front_gap = float(gap_x[front].min())
+            v = max(v_x, weights["v_eps"])
+            c_front = weights["rho_ft"] * (1.0 - math.tanh(front_gap / (v * weights["dt_ft"])))
+            c_space_front = weights["rho_fs"] * (1.0 - math.tanh(front_gap / weights["d_st"]))
+        side = np.abs(x_e) < half_l
+        if side.any():
+            gap_y = np.maximum(np.abs(y_e[side]) - 0.5 * (ego_width + width[side]), 0.0)
+            c_space_side = weights["rho_ss"] * (1.0 - math.tanh(float(gap_y.min()) / weights["d_ss"]))
+    d_min = max(min(d_left, d_right), 0.0)
+    c_b = weights["rho_b"] * (1.0 - math.tanh(d_min / weights["d_b"]))
+    return {
+        "c_front": c_front,
+        "c_space_front": c_space_front,
+        "c_space_side": c_space_side,
+        "c_space": c_space_front + c_space_side,
+        "c_b": c_b,
+        "front_gap": front_gap,
+    }
+
+
+def rectangles_overlap(
+    x_e: np.ndarray,
+    y_e: np.ndarray,
+    h_rel: np.ndarray,
+    length: np.ndarray,
+    width: np.ndarray,
+    ego_length: float,
+    ego_width: float,
+) -> np.ndarray:
+    """Separating-axis test of the ego rectangle (centred at 0, axis-aligned in its frame)
+    against oriented rectangles at (x_e, y_e) with relative headings ``h_rel``.
+
+    Returns a bool array: True where the interiors overlap (touching is not a collision).
+    """
+    c, s = np.abs(np.cos(h_rel)), np.abs(np.sin(h_rel))
+    cr, sr = np.cos(h_rel), np.sin(h_rel)
+    hl, hw, el, ew = 0.5 * length, 0.5 * width, 0.5 * ego_length, 0.5 * ego_width
+    ax_ego_x = np.abs(x_e) < el + hl * c + hw * s
+    ax_ego_y = np.abs(y_e) < ew + hl * s + hw * c
+    ax_o_1 = np.abs(x_e * cr + y_e * sr) < el * c + ew * s + hl
+    ax_o_2 = np.abs(-x_e * sr + y_e * cr) < el * s + ew * c + hw
+    return ax_ego_x & ax_ego_y & ax_o_1 & ax_o_2

@@ -1,0 +1,625 @@
+"""Vectorised traffic: IDM/MOBIL main-road streams and yielding junction crossing traffic.
+
+All traffic state lives in numpy arrays (one column per vehicle); nothing here creates
+highway-env objects. Neighbours are found per lane with one ``argsort`` of
+``lane * K + s`` and ``searchsorted`` queries, so a step costs O(n log n) numpy work with
+a small constant, independent of the route length (traffic exists only in a window
+around the ego, refilled at its edges).
+
+Main road: each vehicle follows IDM (highway-env ``IDMVehicle`` parameters) behind its
+leader in its current lane and, while changing lane, also in its target lane (the
+smaller acceleration wins, as in highway-env). Lane changes follow MOBIL (politeness 0,
+``LANE_CHANGE_MIN_ACC_GAIN`` 0.2 m/s^2, ``LANE_CHANGE_MAX_BRAKING_IMPOSED`` 2 m/s^2,
+decided once per ``LANE_CHANGE_DELAY`` = 1 s per vehicle); the lateral motion is a
+first-order approach to the target lane centre plus the vehicle's offset, with a
+bounded lateral speed. The ego is a leader / follower like any vehicle.
+
+Crossing roads: vehicles follow IDM along their lane, stop with their front at the stop
+line until no main-road vehicle (ego included) is inside the conflict area or would reach
+it within ``crossing_gap_time``; once past the stop line they are committed, and main-road
+traffic treats them as obstacles at the lane's conflict entry until they have passed
+that lane.
+
+Spawning keeps the flow: in every lane the gap between a window edge and the nearest
+vehicle never exceeds the next spacing ``v h`` of the headway process
+``h = h_min + Exp(3600 / q - h_min)``, so the density is q / v whatever the relative
+motion of the window; crossing roads have a Poisson-like arrival process at their entry.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from sb3_dsach.envs.road import RoadGeometry
+
+# highway-env IDMVehicle defaults (DISTANCE_WANTED = 5 m + LENGTH: a 5 m bumper gap here)
+ACC_MAX = 6.0
+COMFORT_ACC_MAX = 3.0
+COMFORT_ACC_MIN = -5.0
+DISTANCE_WANTED = 5.0
+TIME_WANTED = 1.5
+DELTA = 4.0
+LANE_CHANGE_MIN_ACC_GAIN = 0.2
+LANE_CHANGE_MAX_BRAKING_IMPOSED = 2.0
+LANE_CHANGE_DELAY = 1.0
+_SQRT_AB = 2.0 * math.sqrt(-COMFORT_ACC_MAX * COMFORT_ACC_MIN)
+_K = 1.0e7  # lane key stride: |s| < 5e6 m always holds
+
+# main-road fields (rows of Traffic.main)
+X, Y, V, VDES, LEN, WID, OFF, TIMER, VY = range(9)
+N_MAIN_FIELDS = 9
+# crossing fields (rows of Traffic.cross)
+CS, CV, CVDES, CLEN, CWID, CBX, CBY, CDX, CDY, CHEAD, CCOMMIT = range(11)
+N_CROSS_FIELDS = 11
+
+
+def idm_acceleration(
+    v: np.ndarray, v_des: np.ndarray, gap: np.ndarray, v_lead: np.ndarray, has_lead: np.ndarray
+) -> np.ndarray:
+    """IDM acceleration (highway-env parameters) with bumper-to-bumper ``gap`` to the leader.
+
+    ``a = a_max (1 - (v / v_des)^4) - a_max (s* / gap)^2`` with
+    ``s* = s0 + max(0, v T + v (v - v_lead) / (2 sqrt(a b)))``; the interaction term only
+    where ``has_lead``. Not clipped (callers clip to +-ACC_MAX).
+    """
+    r = v / np.maximum(v_des, 0.01)
+    r2 = r * r
+    a = COMFORT_ACC_MAX * (1.0 - r2 * r2)
+    s_star = DISTANCE_WANTED + np.maximum(v * TIME_WANTED + v * (v - v_lead) / _SQRT_AB, 0.0)
+    q = s_star / np.maximum(gap, 0.01)
+    return a - np.where(has_lead, COMFORT_ACC_MAX * q * q, 0.0)
+
+
+class Traffic:
+    """Main-road and crossing traffic of one episode, as arrays.
+
+    :param geometry: road geometry of the episode
+    :param config: the env config (validated)
+    :param rng: the env's random generator (all randomness comes from it)
+    """
+
+    def __init__(self, geometry: RoadGeometry, config: dict[str, Any], rng: np.random.Generator) -> None:
+        self.geometry = geometry
+        self.rng = rng
+        self.dt = 1.0 / float(config["policy_frequency"])
+        n = geometry.lanes
+        self.n_lanes = 2 * n
+        self.lane_y = geometry.lane_centres()
+        self.lane_dir = np.array([1.0] * n + [-1.0] * n)
+        scale = float(config["traffic_density_scale"])
+        self.flow = rng.uniform(*config["flow_range"], size=2 * n) * scale  # veh/h per lane
+        self.speed_range = tuple(config["traffic_speed_range"])
+        self.length_range = tuple(config["vehicle_length_range"])
+        self.width_range = tuple(config["vehicle_width_range"])
+        self.offset_range = tuple(config["lateral_offset_range"])
+        self.h_min = float(config["min_time_headway"])
+        self.lat_speed = float(config["lane_change_speed"])
+        self.lat_tau = float(config["lane_change_time_constant"])
+        self.behind = float(config["window_behind"])
+        self.ahead = float(config["window_ahead"])
+        self.spawn_interval = int(config["spawn_check_interval"])
+        self.crossing_enabled = bool(config["crossing_traffic"]) and len(geometry.junctions) > 0
+        self.cross_length = float(config["crossing_road_length"])
+        self.gap_time = float(config["crossing_gap_time"])
+        j = len(geometry.junctions)
+        self.cross_flow = rng.uniform(*config["crossing_flow_range"], size=(j, 2 * n)) * scale
+        self.next_arrival = np.zeros((j, 2 * n))
+        self.active = np.zeros(j, dtype=bool)
+        self.permission = np.ones(j, dtype=bool)
+        self.streaming = True  # False in scripted scenes: no spawning / removal
+        self.time = 0.0
+        self.steps = 0
+        self.main = np.zeros((N_MAIN_FIELDS, 0))
+        self.lane = np.zeros(0, dtype=np.int64)  # target lane of each main-road vehicle
+        self.cross = np.zeros((N_CROSS_FIELDS, 0))
+        self.cross_j = np.zeros(0, dtype=np.int64)
+        self.cross_lane = np.zeros(0, dtype=np.int64)
+        self._obstacles: tuple[np.ndarray, np.ndarray] = (np.zeros(0, dtype=np.int64), np.zeros(0))
+        # per junction, as arrays for the vectorised crossing step
+        js = geometry.junctions
+        self._j_stop = np.array([jn.s_stop for jn in js]).reshape(j, 2 * n)
+        self._j_exit = np.array([jn.s_exit for jn in js]).reshape(j, 2 * n)
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def n_main(self) -> int:
+        return self.main.shape[1]
+
+    @property
+    def n_cross(self) -> int:
+        return self.cross.shape[1]
+
+    @property
+    def n_vehicles(self) -> int:
+        return self.main.shape[1] + self.cross.shape[1]
+
+    # ------------------------------------------------------------------ random draws
+    def _draw_vehicle(self) -> tuple[float, float, float, float]:
+        rng = self.rng
+        return (
+            rng.uniform(*self.speed_range),
+            rng.uniform(*self.length_range),
+            rng.uniform(*self.width_range),
+            rng.uniform(*self.offset_range),
+        )
+
+    def _headway(self, flow: float) -> float:
+        mean = 3600.0 / max(flow, 1e-6)
+        return self.h_min + self.rng.exponential(mean - self.h_min)
+
+    def _spacing(self, v: float, length: float, flow: float) -> float:
+        return max(v * self._headway(flow), v * self.h_min + DISTANCE_WANTED + length)
+
+    # ------------------------------------------------------------------ editing
+    def add_main(
+        self,
+        x: float,
+        lane: int,
+        speed: float,
+        v_des: float | None = None,
+        length: float = 4.8,
+        width: float = 1.9,
+        offset: float = 0.0,
+        y: float | None = None,
+    ) -> int:
+        """Append a main-road vehicle; returns its column index."""
+        if not 0 <= lane < self.n_lanes:
+            raise ValueError(f"lane must be in [0, {self.n_lanes - 1}], got {lane!r}")
+        y = float(self.lane_y[lane] + offset) if y is None else float(y)
+        col = np.zeros((N_MAIN_FIELDS, 1))
+        col[:, 0] = (x, y, speed, speed if v_des is None else v_des, length, width, offset,
+                     self.rng.uniform(0, LANE_CHANGE_DELAY), 0.0)
+        self.main = np.concatenate([self.main, col], axis=1)
+        self.lane = np.append(self.lane, lane)
+        return self.n_main - 1
+
+    def add_crossing(
+        self,
+        junction: int,
+        lane: int,
+        s: float,
+        speed: float,
+        v_des: float | None = None,
+        length: float = 4.8,
+        width: float = 1.9,
+        offset: float = 0.0,
+    ) -> int:
+        """Append a crossing vehicle on ``junction``'s lane ``lane`` at arc length ``s``."""
+        js = self.geometry.junctions
+        if not 0 <= junction < len(js):
+            raise ValueError(f"junction must be in [0, {len(js) - 1}], got {junction!r}")
+        if not 0 <= lane < self.n_lanes:
+            raise ValueError(f"crossing lane must be in [0, {self.n_lanes - 1}], got {lane!r}")
+        jn = js[junction]
+        sign = jn.cross_sign[lane]
+        off = jn.cross_offset[lane] + offset
+        col = np.zeros((N_CROSS_FIELDS, 1))
+        col[:, 0] = (s, speed, speed if v_des is None else v_des, length, width,
+                     jn.x + off * jn.nx, off * jn.ny, sign * jn.ux, sign * jn.uy,
+                     jn.theta if sign > 0 else jn.theta - math.pi,
+                     1.0 if s + length / 2 > jn.s_stop[lane] else 0.0)
+        self.cross = np.concatenate([self.cross, col], axis=1)
+        self.cross_j = np.append(self.cross_j, junction)
+        self.cross_lane = np.append(self.cross_lane, lane)
+        return self.n_cross - 1
+
+    def clear(self) -> None:
+        """Remove every vehicle (scripted scenes)."""
+        self.main = np.zeros((N_MAIN_FIELDS, 0))
+        self.lane = np.zeros(0, dtype=np.int64)
+        self.cross = np.zeros((N_CROSS_FIELDS, 0))
+        self.cross_j = np.zeros(0, dtype=np.int64)
+        self.cross_lane = np.zeros(0, dtype=np.int64)
+        self._obstacles = (np.zeros(0, dtype=np.int64), np.zeros(0))
+
+    def remove_main(self, index: int) -> None:
+        keep = np.ones(self.n_main, dtype=bool)
+        keep[index] = False
+        self.main = self.main[:, keep]
+        self.lane = self.lane[keep]
+
+    # ------------------------------------------------------------------ initial fill
+    def populate_main(self, ego_x: float) -> None:
+        """Fill the window around ``ego_x`` with every main-road lane's stream."""
+        lo, hi = ego_x - self.behind, ego_x + self.ahead
+        for lane in range(self.n_lanes):
+            flow = self.flow[lane]
+            if flow <= 0:
+                continue
+            v_des, length, width, off = self._draw_vehicle()
+            x = lo + self.rng.uniform(0.0, 1.0) * self._spacing(v_des, length, flow)
+            placed = []
+            while x <= hi:
+                placed.append((x, v_des, length, width, off))
+                v_des, length, width, off = self._draw_vehicle()
+                x += self._spacing(v_des, length, flow)
+            # a follower never starts faster than its leader
+            order = placed if self.lane_dir[lane] < 0 else placed[::-1]
+            v_lead = math.inf
+            for x_i, vd, length, width, off in order:
+                v0 = min(vd, v_lead)
+                self.add_main(x_i, lane, v0, vd, length, width, off)
+                v_lead = v0
+
+    def populate_crossing(self, ego_x: float) -> None:
+        """Activate (and fill) the junctions inside the window around ``ego_x``."""
+        self._update_junctions(ego_x)
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, ego: tuple[float, float, float, float, float]) -> None:
+        """Advance all traffic by dt. ``ego = (x, y, speed along x, length, v_des)``."""
+        dt = self.dt
+        self.time += dt
+        self.steps += 1
+        if self.crossing_enabled:
+            self._step_crossing(ego)
+        if self.n_main:
+            self._step_main(ego)
+        if self.streaming and self.steps % self.spawn_interval == 0:
+            self._stream(ego[0])
+
+    def _entries(self, ego: tuple[float, float, float, float, float], lane_now: np.ndarray, s: np.ndarray):
+        """Sorted per-lane entries: traffic, the ego (if in its lanes) and obstacles."""
+        m = self.main
+        g = self.geometry
+        ex, ey, ev, elen, evdes = ego
+        obs_lane, obs_s = self._obstacles
+        if -g.half_width <= ey <= 0.0:
+            e_lane = np.concatenate([lane_now, [g.ego_lane_of(ey)], obs_lane])
+            e_s = np.concatenate([s, [ex], obs_s])
+            e_v = np.concatenate([m[V], [ev], np.zeros(obs_s.size)])
+            e_len = np.concatenate([m[LEN], [elen], np.zeros(obs_s.size)])
+            e_vdes = np.concatenate([m[VDES], [evdes], np.zeros(obs_s.size)])
+            n_real = lane_now.size + 1
+        else:
+            e_lane = np.concatenate([lane_now, obs_lane])
+            e_s = np.concatenate([s, obs_s])
+            e_v = np.concatenate([m[V], np.zeros(obs_s.size)])
+            e_len = np.concatenate([m[LEN], np.zeros(obs_s.size)])
+            e_vdes = np.concatenate([m[VDES], np.zeros(obs_s.size)])
+            n_real = lane_now.size
+        key = e_lane * _K + e_s
+        order = np.argsort(key, kind="stable")
+        return e_lane, e_s, e_v, e_len, e_vdes, n_real, order, key[order]
+
+    def _step_main(self, ego: tuple[float, float, float, float, float]) -> None:
+        m = self.main
+        dt = self.dt
+        n = self.geometry.lanes
+        w = self.geometry.lane_width
+        lane_t = self.lane
+        onc = lane_t >= n
+        # lane the vehicle occupies now (from y), within its direction's lanes
+        k_now = np.floor(np.where(onc, m[Y], -m[Y]) / w).astype(np.int64)
+        np.clip(k_now, 0, n - 1, out=k_now)
+        lane_now = k_now + np.where(onc, n, 0)
+        direction = np.where(onc, -1.0, 1.0)
+        s = m[X] * direction
+        e_lane, e_s, e_v, e_len, e_vdes, n_real, order, sk = self._entries(ego, lane_now, s)
+        n_e = e_lane.size
+        v, v_des, length = m[V], m[VDES], m[LEN]
+
+        def leader(query_lane: np.ndarray, query_s: np.ndarray):
+            idx = np.searchsorted(sk, query_lane * _K + query_s, side="right")
+            ok = idx < n_e
+            lead = order[np.minimum(idx, n_e - 1)]
+            ok &= e_lane[lead] == query_lane
+            return lead, ok, idx
+
+        lead, ok, _ = leader(lane_now, s)
+        gap = e_s[lead] - s - 0.5 * (e_len[lead] + length)
+        acc = idm_acceleration(v, v_des, gap, e_v[lead], ok)
+        changing = lane_now != lane_t
+        if changing.any():
+            lead_t, ok_t, _ = leader(lane_t, s)
+            gap_t = e_s[lead_t] - s - 0.5 * (e_len[lead_t] + length)
+            acc_t = idm_acceleration(v, v_des, gap_t, e_v[lead_t], ok_t)
+            acc = np.where(changing, np.minimum(acc, acc_t), acc)
+
+        # MOBIL, once per LANE_CHANGE_DELAY per vehicle
+        m[TIMER] += dt
+        fire = (m[TIMER] > LANE_CHANGE_DELAY) & ~changing
+        if fire.any():
+            m[TIMER, fire] = 0.0
+            fire &= v >= 1.0
+            if fire.any():
+                self._mobil(np.flatnonzero(fire), acc, lane_now, s, e_lane, e_s, e_v, e_len, e_vdes, n_real,
+                            order, sk, leader)
+
+        np.clip(acc, -ACC_MAX, ACC_MAX, out=acc)
+        v_new = np.maximum(v + acc * dt, 0.0)
+        m[V] = v_new
+        m[X] += direction * v_new * dt
+        y_target = self.lane_y[self.lane] + m[OFF]
+        vy = np.clip((y_target - m[Y]) / self.lat_tau, -self.lat_speed, self.lat_speed)
+        m[VY] = vy
+        m[Y] += vy * dt
+
+    def _mobil(self, idx, acc, lane_now, s, e_lane, e_s, e_v, e_len, e_vdes, n_real, order, sk, leader) -> None:
+        n = self.geometry.lanes
+        cur = lane_now[idx]
+        base = np.where(cur >= n, n, 0)
+        s_i = s[idx]
+        v_i = self.main[V, idx]
+        vdes_i = self.main[VDES, idx]
+        len_i = self.main[LEN, idx]
+        a_cur = acc[idx]
+        best_gain = np.full(idx.size, -np.inf)
+        best_lane = cur.copy()
+        n_e = e_lane.size
+        for side in (-1, 1):
+            cand = cur + side
+            valid = (cand >= base) & (cand < base + n)
+            if not valid.any():
+                continue
+            cand_c = np.where(valid, cand, cur)
+            pre, pre_ok, pos = leader(cand_c, s_i)
+            fol_pos = pos - 1
+            fol = order[np.maximum(fol_pos, 0)]
+            fol_ok = (fol_pos >= 0) & (e_lane[fol] == cand_c) & (fol < n_real)
+            # safety: the new follower must not brake harder than the limit
+            gap_f = s_i - e_s[fol] - 0.5 * (len_i + e_len[fol])
+            a_fol = idm_acceleration(e_v[fol], e_vdes[fol], gap_f, v_i, np.ones(idx.size, dtype=bool))
+            safe = ~fol_ok | (a_fol >= -LANE_CHANGE_MAX_BRAKING_IMPOSED)
+            # no overlap with the new leader
+            gap_p = e_s[pre] - s_i - 0.5 * (len_i + e_len[pre])
+            safe &= ~pre_ok | (gap_p > 0.0)
+            safe &= ~fol_ok | (gap_f > 0.0)
+            a_new = idm_acceleration(v_i, vdes_i, gap_p, e_v[pre], pre_ok)
+            gain = a_new - a_cur
+            take = valid & safe & (gain >= LANE_CHANGE_MIN_ACC_GAIN) & (gain > best_gain)
+            best_gain = np.where(take, gain, best_gain)
+            best_lane = np.where(take, cand, best_lane)
+        self.lane[idx] = best_lane
+
+    # ------------------------------------------------------------------ crossing traffic
+    def _update_junctions(self, ego_x: float) -> None:
+        if not self.crossing_enabled:
+            return
+        lo, hi = ego_x - self.behind, ego_x + self.ahead
+        for j, jn in enumerate(self.geometry.junctions):
+            inside = lo <= jn.x <= hi
+            if inside and not self.active[j]:
+                self.active[j] = True
+                self._fill_crossing(j)
+            elif not inside and self.active[j]:
+                self.active[j] = False
+                keep = self.cross_j != j
+                self.cross = self.cross[:, keep]
+                self.cross_j = self.cross_j[keep]
+                self.cross_lane = self.cross_lane[keep]
+
+    def _fill_crossing(self, j: int) -> None:
+        jn = self.geometry.junctions[j]
+        r = self.cross_length
+        for c in range(self.n_lanes):
+            flow = self.cross_flow[j, c]
+            self.next_arrival[j, c] = self.time + self._headway(flow) if flow > 0 else math.inf
+            if flow <= 0:
+                continue
+            # approach (before the stop line) and exit (after the main road); never inside
+            for a, b in ((-r, float(jn.s_stop[c]) - 3.0), (float(jn.s_exit[c]) + 3.0, r)):
+                v_des, length, width, off = self._draw_vehicle()
+                s = a + self.rng.uniform(0.0, 1.0) * self._spacing(v_des, length, flow) + length / 2
+                placed = []
+                while s + length / 2 <= b:
+                    placed.append((s, v_des, length, width, off))
+                    v_des, length, width, off = self._draw_vehicle()
+                    s += self._spacing(v_des, length, flow)
+                v_lead = math.inf
+                for s_i, vd, length, width, off in placed[::-1]:
+                    v0 = min(vd, v_lead)
+                    self.add_crossing(j, c, s_i, v0, vd, length, width, off)
+                    v_lead = v0
+
+    def _main_blocks_junction(self, jn, ego: tuple[float, float, float, float, float]) -> bool:
+        """Is a main-road vehicle (ego included) in the conflict area or within the gap time of it?"""
+        m = self.main
+        lo, hi, t_gap = jn.box_lo, jn.box_hi, self.gap_time
+        ex, ey, ev, elen, _ = ego
+        f, r = ex + elen / 2, ex - elen / 2
+        if (f >= lo and r <= hi) or (f < lo and lo - f < ev * t_gap):
+            return True
+        if not self.n_main:
+            return False
+        onc = self.lane >= self.geometry.lanes
+        half = m[LEN] * 0.5
+        x, v = m[X], m[V]
+        front = np.where(onc, x - half, x + half)
+        rear = np.where(onc, x + half, x - half)
+        inside = np.where(onc, (front <= hi) & (rear >= lo), (front >= lo) & (rear <= hi))
+        reach = v * t_gap
+        coming = np.where(onc, (front > hi) & (front - hi < reach), (front < lo) & (lo - front < reach))
+        return bool((inside | coming).any())
+
+    def _step_crossing(self, ego: tuple[float, float, float, float, float]) -> None:
+        dt = self.dt
+        if self.streaming and self.steps % self.spawn_interval == 0:
+            self._update_junctions(ego[0])
+        if not self.active.any():
+            self._obstacles = (np.zeros(0, dtype=np.int64), np.zeros(0))
+            return
+        for j in np.flatnonzero(self.active):
+            self.permission[j] = not self._main_blocks_junction(self.geometry.junctions[j], ego)
+        c = self.cross
+        if c.shape[1]:
+            cj, cl = self.cross_j, self.cross_lane
+            s, v, v_des, length = c[CS], c[CV], c[CVDES], c[CLEN]
+            lane_id = cj * self.n_lanes + cl
+            key = lane_id * _K + s
+            order = np.argsort(key, kind="stable")
+            sk = key[order]
+            idx = np.searchsorted(sk, key, side="right")
+            n_c = s.size
+            lead = order[np.minimum(idx, n_c - 1)]
+            ok = (idx < n_c) & (lane_id[lead] == lane_id)
+            gap = s[lead] - s - 0.5 * (length[lead] + length)
+            acc = idm_acceleration(v, v_des, gap, v[lead], ok)
+            stop = self._j_stop[cj, cl]
+            waiting = (c[CCOMMIT] == 0.0) & ~self.permission[cj]
+            if waiting.any():
+                gap_stop = stop + DISTANCE_WANTED - s - 0.5 * length
+                a_stop = idm_acceleration(v, v_des, gap_stop, np.zeros(n_c), np.ones(n_c, dtype=bool))
+                acc = np.where(waiting, np.minimum(acc, a_stop), acc)
+            np.clip(acc, -ACC_MAX, ACC_MAX, out=acc)
+            v_new = np.maximum(v + acc * dt, 0.0)
+            c[CV] = v_new
+            c[CS] += v_new * dt
+            c[CCOMMIT] = np.where(c[CS] + 0.5 * length > stop, 1.0, c[CCOMMIT])
+        self._obstacles = self._crossing_obstacles()
+        if self.streaming and self.steps % self.spawn_interval == 0:
+            self._stream_crossing()
+
+    def _crossing_obstacles(self) -> tuple[np.ndarray, np.ndarray]:
+        """Main-lane obstacles (lane, s) in front of every lane a committed crossing vehicle will still cross."""
+        c = self.cross
+        if not c.shape[1]:
+            return np.zeros(0, dtype=np.int64), np.zeros(0)
+        cj, cl = self.cross_j, self.cross_lane
+        busy = (c[CCOMMIT] > 0.0) & (c[CS] - 0.5 * c[CLEN] < self._j_exit[cj, cl])
+        if not busy.any():
+            return np.zeros(0, dtype=np.int64), np.zeros(0)
+        lanes_out, s_out = [], []
+        half_w = 0.5 * self.geometry.lane_width
+        n = self.geometry.lanes
+        for j in np.unique(cj[busy]):
+            jn = self.geometry.junctions[j]
+            sel = busy & (cj == j)
+            lane_c = cl[sel]
+            sigma = jn.cross_sigma[lane_c]
+            y_c = jn.cross_y0[lane_c] + sigma * c[CS, sel]
+            ext = 0.5 * c[CLEN, sel] * jn.sin + 0.5 * c[CWID, sel] * abs(jn.cos)
+            up = sigma > 0
+            trailing = np.where(up, y_c - ext, y_c + ext)
+            ly = self.lane_y[None, :]
+            blocked = np.where(up[:, None], ly + half_w > trailing[:, None], ly - half_w < trailing[:, None])
+            lanes = np.flatnonzero(blocked.any(axis=0))
+            if lanes.size:
+                lanes_out.append(lanes)
+                s_out.append(np.where(lanes < n, jn.lane_conflict_lo[lanes], -jn.lane_conflict_hi[lanes]))
+        if not lanes_out:
+            return np.zeros(0, dtype=np.int64), np.zeros(0)
+        return np.concatenate(lanes_out), np.concatenate(s_out)
+
+    def _stream_crossing(self) -> None:
+        r = self.cross_length
+        for j in np.flatnonzero(self.active):
+            for c_lane in range(self.n_lanes):
+                if self.time < self.next_arrival[j, c_lane]:
+                    continue
+                sel = (self.cross_j == j) & (self.cross_lane == c_lane)
+                v_des, length, width, off = self._draw_vehicle()
+                s0 = -r + length / 2
+                v0 = v_des
+                if sel.any():
+                    rear = self.cross[CS, sel] - 0.5 * self.cross[CLEN, sel]
+                    k = int(np.argmin(rear))
+                    if rear[k] - length < s0 + DISTANCE_WANTED:
+                        continue  # entry blocked by a queue: the arrival waits
+                    v0 = min(v_des, float(self.cross[CV, sel][k]))
+                self.add_crossing(int(j), c_lane, s0, v0, v_des, length, width, off)
+                self.next_arrival[j, c_lane] += self._headway(self.cross_flow[j, c_lane])
+        gone = self.cross[CS] - 0.5 * self.cross[CLEN] > r
+        if gone.any():
+            keep = ~gone
+            self.cross = self.cross[:, keep]
+            self.cross_j = self.cross_j[keep]
+            self.cross_lane = self.cross_lane[keep]
+
+    # ------------------------------------------------------------------ streaming window
+    def _stream(self, ego_x: float) -> None:
+        lo, hi = ego_x - self.behind, ego_x + self.ahead
+        m = self.main
+        out = (m[X] < lo) | (m[X] > hi)
+        if out.any():
+            keep = ~out
+            self.main = m[:, keep]
+            self.lane = self.lane[keep]
+        for lane in range(self.n_lanes):
+            flow = self.flow[lane]
+            if flow <= 0:
+                continue
+            sel = self.lane == lane
+            forward = self.lane_dir[lane] > 0
+            if lane == self.geometry.ego_lane_of(self._ego_y) and self._ego_in_lanes:
+                xs = np.append(self.main[X, sel], ego_x)
+                vs = np.append(self.main[V, sel], self._ego_v)
+            else:
+                xs = self.main[X, sel]
+                vs = self.main[V, sel]
+            if xs.size == 0:
+                v_des, length, width, off = self._draw_vehicle()
+                x = lo + self.rng.uniform(0.0, 1.0) * self._spacing(v_des, length, flow)
+                self.add_main(x, lane, v_des, v_des, length, width, off)
+                xs, vs = np.array([x]), np.array([v_des])
+            # rear edge
+            k = int(np.argmin(xs))
+            x_min, v_min = float(xs[k]), float(vs[k])
+            while True:
+                v_des, length, width, off = self._draw_vehicle()
+                x = x_min - self._spacing(v_des, length, flow)
+                if x < lo:
+                    break
+                v0 = min(v_des, v_min) if forward else v_des
+                self.add_main(x, lane, v0, v_des, length, width, off)
+                x_min, v_min = x, v0
+            # front edge
+            k = int(np.argmax(xs))
+            x_max, v_max = float(xs[k]), float(vs[k])
+            while True:
+                v_des, length, width, off = self._draw_vehicle()
+                x = x_max + self._spacing(v_des, length, flow)
+                if x > hi:
+                    break
+                v0 = v_des if forward else min(v_des, v_max)
+                self.add_main(x, lane, v0, v_des, length, width, off)
+                x_max, v_max = x, v0
+
+    _ego_y = 0.0
+    _ego_v = 0.0
+    _ego_in_lanes = False
+
+    def set_ego(self, y: float, v: float) -> None:
+        """The ego's lateral position and speed, for the spawn occupancy check."""
+        self._ego_y = y
+        self._ego_v = v
+        self._ego_in_lanes = -self.geometry.half_width <= y <= 0.0
+
+    # ------------------------------------------------------------------ views
+    def vehicles(self, mask_x: tuple[float, float] | None = None) -> tuple[np.ndarray, ...]:
+        """(x, y, heading, speed, length, width) of all traffic (optionally with x in a range)."""
+        m = self.main
+        n = self.geometry.lanes
+        if mask_x is not None:
+            sel = (m[X] > mask_x[0]) & (m[X] < mask_x[1])
+            mm = m[:, sel]
+            onc = self.lane[sel] >= n
+        else:
+            mm = m
+            onc = self.lane >= n
+        heading = np.arctan2(mm[VY], np.where(onc, -mm[V], mm[V]))
+        xs, ys, hs, vs, ls, ws = mm[X], mm[Y], heading, np.hypot(mm[V], mm[VY]), mm[LEN], mm[WID]
+        c = self.cross
+        if c.shape[1]:
+            cx = c[CBX] + c[CS] * c[CDX]
+            cy = c[CBY] + c[CS] * c[CDY]
+            if mask_x is not None:
+                sel = (cx > mask_x[0]) & (cx < mask_x[1])
+                if sel.any():
+                    xs = np.concatenate([xs, cx[sel]])
+                    ys = np.concatenate([ys, cy[sel]])
+                    hs = np.concatenate([hs, c[CHEAD, sel]])
+                    vs = np.concatenate([vs, c[CV, sel]])
+                    ls = np.concatenate([ls, c[CLEN, sel]])
+                    ws = np.concatenate([ws, c[CWID, sel]])
+            else:
+                xs = np.concatenate([xs, cx])
+                ys = np.concatenate([ys, cy])
+                hs = np.concatenate([hs, c[CHEAD]])
+                vs = np.concatenate([vs, c[CV]])
+                ls = np.concatenate([ls, c[CLEN]])
+                ws = np.concatenate([ws, c[CWID]])
+        return xs, ys, hs, vs, ls, ws
