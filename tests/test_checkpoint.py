@@ -1,0 +1,159 @@
+"""Atomic checkpoints: manifest, keep-last-K, corruption detection and fallback, exact resume."""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3 import SAC
+
+from sb3_dsach.checkpoint import (
+    AtomicCheckpointCallback,
+    CheckpointError,
+    find_latest_checkpoint,
+    list_checkpoints,
+    load_checkpoint,
+    remove_stale_temporaries,
+    save_checkpoint,
+    verify_checkpoint,
+)
+
+
+def _tiny_sac(seed: int = 0) -> SAC:
+    return SAC(
+        "MlpPolicy",
+        "Pendulum-v1",
+        learning_starts=20,
+        buffer_size=2_000,
+        batch_size=16,
+        policy_kwargs={"net_arch": [16, 16]},
+        seed=seed,
+        device="cpu",
+    )
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A SAC trained 120 steps with a checkpoint every 40 steps, keeping the last 2."""
+    directory = tmp_path_factory.mktemp("ckpt")
+    model = _tiny_sac()
+    callback = AtomicCheckpointCallback(save_freq=40, save_path=directory, keep_last=2)
+    model.learn(120, callback=callback)
+    return model, directory
+
+
+def _copy_run(trained, tmp_path):
+    import shutil
+
+    _, directory = trained
+    target = tmp_path / "ckpt"
+    shutil.copytree(directory, target)
+    return target
+
+
+def test_keeps_last_k_with_manifest(trained):
+    model, directory = trained
+    steps = [t for t, _ in list_checkpoints(directory)]
+    # 40, 80 during training and 120 at the end; only the last two stay.
+    assert steps == [80, 120]
+    manifest = json.loads((directory / "ckpt_000000000120.json").read_text())
+    assert manifest["timesteps"] == 120
+    assert manifest["algorithm"] == "SAC"
+    assert set(manifest["files"]) == {"model", "replay_buffer"}
+    for record in manifest["files"].values():
+        path = directory / record["name"]
+        assert path.stat().st_size == record["size"]
+        assert len(record["sha256"]) == 64
+    # Only the two checkpoints' files remain, no temporaries.
+    assert sorted(p.name for p in directory.iterdir()) == sorted(
+        [f"ckpt_{t:012d}{s}" for t in (80, 120) for s in (".json", ".zip", "_replay_buffer.pkl")]
+    )
+
+
+def test_load_restores_counter_buffer_and_optimisers(trained):
+    model, directory = trained
+    info = find_latest_checkpoint(directory)
+    assert info.timesteps == 120
+    loaded = load_checkpoint(info, SAC, env=model.get_env(), device="cpu")
+    assert loaded.num_timesteps == 120
+    assert loaded.replay_buffer.size() == model.replay_buffer.size() == 120
+    np.testing.assert_array_equal(loaded.replay_buffer.observations[:120], model.replay_buffer.observations[:120])
+    for original, restored in [
+        (model.actor.optimizer, loaded.actor.optimizer),
+        (model.critic.optimizer, loaded.critic.optimizer),
+    ]:
+        saved, new = original.state_dict()["state"], restored.state_dict()["state"]
+        assert saved.keys() == new.keys() and len(saved) > 0
+        for key in saved:
+            assert th.equal(saved[key]["exp_avg"], new[key]["exp_avg"])
+            assert th.equal(saved[key]["step"], new[key]["step"])
+    assert th.equal(model.log_ent_coef.detach(), loaded.log_ent_coef.detach())
+    assert loaded._n_updates == model._n_updates
+
+
+def test_truncated_checkpoint_falls_back_to_previous(trained, tmp_path):
+    directory = _copy_run(trained, tmp_path)
+    newest = directory / "ckpt_000000000120.zip"
+    newest.write_bytes(newest.read_bytes()[: newest.stat().st_size // 2])
+    with pytest.raises(CheckpointError, match=r"ckpt_000000000120\.zip \(model\) is truncated or corrupt"):
+        verify_checkpoint(directory / "ckpt_000000000120.json")
+    with pytest.warns(RuntimeWarning, match="falling back to the previous checkpoint"):
+        info = find_latest_checkpoint(directory, verbose=0)
+    assert info.timesteps == 80
+    model = load_checkpoint(info, SAC, device="cpu")
+    assert model.num_timesteps == 80 and model.replay_buffer.size() == 80
+
+
+def test_same_size_corruption_detected_by_hash(trained, tmp_path):
+    directory = _copy_run(trained, tmp_path)
+    buffer_file = directory / "ckpt_000000000120_replay_buffer.pkl"
+    data = bytearray(buffer_file.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    buffer_file.write_bytes(bytes(data))
+    with pytest.raises(CheckpointError, match="sha256 does not match"):
+        verify_checkpoint(directory / "ckpt_000000000120.json")
+    with pytest.warns(RuntimeWarning):
+        assert find_latest_checkpoint(directory, verbose=0).timesteps == 80
+
+
+def test_corrupt_manifest_and_all_corrupt(trained, tmp_path):
+    directory = _copy_run(trained, tmp_path)
+    (directory / "ckpt_000000000120.json").write_text('{"version": 1, "timest')
+    with pytest.warns(RuntimeWarning, match="manifest .* unreadable or corrupt"):
+        assert find_latest_checkpoint(directory, verbose=0).timesteps == 80
+    (directory / "ckpt_000000000080.zip").unlink()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(CheckpointError, match=r"no valid checkpoint .*ckpt_000000000080\.zip \(model\).* missing"):
+            find_latest_checkpoint(directory, verbose=0)
+
+
+def test_uncommitted_checkpoint_is_invisible(trained, tmp_path):
+    """A process killed before the manifest rename leaves only temporaries and data files."""
+    directory = _copy_run(trained, tmp_path)
+    (directory / ".ckpt_000000000160.zip.1234.tmp").write_bytes(b"partial")
+    (directory / "ckpt_000000000160.zip").write_bytes(b"not listed by any manifest")
+    assert find_latest_checkpoint(directory, verbose=0).timesteps == 120
+    removed = remove_stale_temporaries(directory)
+    assert [p.name for p in removed] == [".ckpt_000000000160.zip.1234.tmp"]
+
+
+def test_wrong_algorithm_is_refused(trained):
+    from stable_baselines3 import TD3
+
+    _, directory = trained
+    with pytest.raises(CheckpointError, match="written by SAC, cannot resume it as TD3"):
+        load_checkpoint(find_latest_checkpoint(directory), TD3)
+
+
+def test_empty_directory_and_bad_arguments(tmp_path):
+    assert find_latest_checkpoint(tmp_path / "nothing") is None
+    with pytest.raises(ValueError, match="save_freq must be > 0"):
+        AtomicCheckpointCallback(save_freq=0, save_path=tmp_path)
+    with pytest.raises(ValueError, match="keep_last must be >= 1"):
+        AtomicCheckpointCallback(save_freq=10, save_path=tmp_path, keep_last=0)
+    with pytest.raises(ValueError, match="keep_last must be >= 1"):
+        save_checkpoint(_tiny_sac(), tmp_path, keep_last=0)
