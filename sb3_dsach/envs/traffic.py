@@ -45,6 +45,7 @@ DELTA = 4.0
 LANE_CHANGE_MIN_ACC_GAIN = 0.2
 LANE_CHANGE_MAX_BRAKING_IMPOSED = 2.0
 LANE_CHANGE_DELAY = 1.0
+MOBIL_CHECK_STEPS = 5  # MOBIL runs every 5 steps for the vehicles whose LANE_CHANGE_DELAY timer expired
 _SQRT_AB = 2.0 * math.sqrt(-COMFORT_ACC_MAX * COMFORT_ACC_MIN)
 _K = 1.0e7  # lane key stride: |s| < 5e6 m always holds
 
@@ -66,11 +67,17 @@ def idm_acceleration(
     where ``has_lead``. Not clipped (callers clip to +-ACC_MAX).
     """
     r = v / np.maximum(v_des, 0.01)
-    r2 = r * r
-    a = COMFORT_ACC_MAX * (1.0 - r2 * r2)
-    s_star = DISTANCE_WANTED + np.maximum(v * TIME_WANTED + v * (v - v_lead) / _SQRT_AB, 0.0)
-    q = s_star / np.maximum(gap, 0.01)
-    return a - np.where(has_lead, COMFORT_ACC_MAX * q * q, 0.0)
+    r *= r
+    r *= r
+    a = COMFORT_ACC_MAX - COMFORT_ACC_MAX * r
+    s_star = v * (TIME_WANTED + (v - v_lead) * (1.0 / _SQRT_AB))
+    np.maximum(s_star, 0.0, out=s_star)
+    s_star += DISTANCE_WANTED
+    s_star /= np.maximum(gap, 0.01)
+    s_star *= s_star
+    s_star *= has_lead
+    a -= COMFORT_ACC_MAX * s_star
+    return a
 
 
 class Traffic:
@@ -110,6 +117,8 @@ class Traffic:
         self.active = np.zeros(j, dtype=bool)
         self.permission = np.ones(j, dtype=bool)
         self.streaming = True  # False in scripted scenes: no spawning / removal
+        self._draws: list[tuple[float, float, float, float]] = []
+        self._next: dict[tuple[int, int], tuple[float, float, float, float, float]] = {}
         self.time = 0.0
         self.steps = 0
         self.main = np.zeros((N_MAIN_FIELDS, 0))
@@ -138,13 +147,28 @@ class Traffic:
 
     # ------------------------------------------------------------------ random draws
     def _draw_vehicle(self) -> tuple[float, float, float, float]:
-        rng = self.rng
-        return (
-            rng.uniform(*self.speed_range),
-            rng.uniform(*self.length_range),
-            rng.uniform(*self.width_range),
-            rng.uniform(*self.offset_range),
-        )
+        """(v_des, length, width, lateral offset) of a new vehicle (drawn in batches of 64)."""
+        if not self._draws:
+            rng, k = self.rng, 64
+            self._draws = list(
+                zip(
+                    rng.uniform(*self.speed_range, size=k).tolist(),
+                    rng.uniform(*self.length_range, size=k).tolist(),
+                    rng.uniform(*self.width_range, size=k).tolist(),
+                    rng.uniform(*self.offset_range, size=k).tolist(),
+                )
+            )[::-1]
+        return self._draws.pop()
+
+    def _pending(self, lane: int, edge: int) -> tuple[float, float, float, float, float]:
+        """The next vehicle (and its spacing) waiting to enter ``lane`` at window edge ``edge`` (0 rear, 1 front)."""
+        key = (lane, edge)
+        cand = self._next.get(key)
+        if cand is None:
+            v_des, length, width, off = self._draw_vehicle()
+            cand = (v_des, length, width, off, self._spacing(v_des, length, self.flow[lane]))
+            self._next[key] = cand
+        return cand
 
     def _headway(self, flow: float) -> float:
         mean = 3600.0 / max(flow, 1e-6)
@@ -321,8 +345,11 @@ class Traffic:
 
         # MOBIL, once per LANE_CHANGE_DELAY per vehicle
         m[TIMER] += dt
-        fire = (m[TIMER] > LANE_CHANGE_DELAY) & ~changing
-        if fire.any():
+        if self.steps % MOBIL_CHECK_STEPS == 0:
+            fire = (m[TIMER] > LANE_CHANGE_DELAY) & ~changing
+        else:
+            fire = None
+        if fire is not None and fire.any():
             m[TIMER, fire] = 0.0
             fire &= v >= 1.0
             if fire.any():
@@ -536,47 +563,63 @@ class Traffic:
         out = (m[X] < lo) | (m[X] > hi)
         if out.any():
             keep = ~out
-            self.main = m[:, keep]
+            self.main = m = m[:, keep]
             self.lane = self.lane[keep]
+        new: list[tuple] = []
+        new_lane: list[int] = []
+        ego_lane = self.geometry.ego_lane_of(self._ego_y) if self._ego_in_lanes else -1
+        lane_arr = self.lane
         for lane in range(self.n_lanes):
             flow = self.flow[lane]
             if flow <= 0:
                 continue
-            sel = self.lane == lane
+            sel = lane_arr == lane
+            xs, vs = m[X, sel], m[V, sel]
+            if lane == ego_lane:
+                xs, vs = np.append(xs, ego_x), np.append(vs, self._ego_v)
             forward = self.lane_dir[lane] > 0
-            if lane == self.geometry.ego_lane_of(self._ego_y) and self._ego_in_lanes:
-                xs = np.append(self.main[X, sel], ego_x)
-                vs = np.append(self.main[V, sel], self._ego_v)
-            else:
-                xs = self.main[X, sel]
-                vs = self.main[V, sel]
             if xs.size == 0:
-                v_des, length, width, off = self._draw_vehicle()
-                x = lo + self.rng.uniform(0.0, 1.0) * self._spacing(v_des, length, flow)
-                self.add_main(x, lane, v_des, v_des, length, width, off)
-                xs, vs = np.array([x]), np.array([v_des])
-            # rear edge
-            k = int(np.argmin(xs))
-            x_min, v_min = float(xs[k]), float(vs[k])
-            while True:
-                v_des, length, width, off = self._draw_vehicle()
-                x = x_min - self._spacing(v_des, length, flow)
+                v_des, length, width, off, spacing = self._pending(lane, 0)
+                del self._next[(lane, 0)]
+                x = lo + self.rng.uniform(0.0, 1.0) * spacing
+                new.append((x, 0.0, v_des, v_des, length, width, off))
+                new_lane.append(lane)
+                x_min = x_max = x
+                v_min = v_max = v_des
+            else:
+                k = int(np.argmin(xs))
+                x_min, v_min = float(xs[k]), float(vs[k])
+                k = int(np.argmax(xs))
+                x_max, v_max = float(xs[k]), float(vs[k])
+            while True:  # rear edge
+                v_des, length, width, off, spacing = self._pending(lane, 0)
+                x = x_min - spacing
                 if x < lo:
                     break
+                del self._next[(lane, 0)]
                 v0 = min(v_des, v_min) if forward else v_des
-                self.add_main(x, lane, v0, v_des, length, width, off)
+                new.append((x, 0.0, v0, v_des, length, width, off))
+                new_lane.append(lane)
                 x_min, v_min = x, v0
-            # front edge
-            k = int(np.argmax(xs))
-            x_max, v_max = float(xs[k]), float(vs[k])
-            while True:
-                v_des, length, width, off = self._draw_vehicle()
-                x = x_max + self._spacing(v_des, length, flow)
+            while True:  # front edge
+                v_des, length, width, off, spacing = self._pending(lane, 1)
+                x = x_max + spacing
                 if x > hi:
                     break
+                del self._next[(lane, 1)]
                 v0 = v_des if forward else min(v_des, v_max)
-                self.add_main(x, lane, v0, v_des, length, width, off)
+                new.append((x, 0.0, v0, v_des, length, width, off))
+                new_lane.append(lane)
                 x_max, v_max = x, v0
+        if new:
+            cols = np.zeros((N_MAIN_FIELDS, len(new)))
+            arr = np.array(new).T
+            cols[[X, Y, V, VDES, LEN, WID, OFF]] = arr
+            lanes = np.array(new_lane, dtype=np.int64)
+            cols[Y] = self.lane_y[lanes] + cols[OFF]
+            cols[TIMER] = self.rng.uniform(0.0, LANE_CHANGE_DELAY, size=len(new))
+            self.main = np.concatenate([self.main, cols], axis=1)
+            self.lane = np.concatenate([self.lane, lanes])
 
     _ego_y = 0.0
     _ego_v = 0.0

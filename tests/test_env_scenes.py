@@ -1,0 +1,225 @@
+"""multilane-v0 on hand-built scenes: observation blocks, reward and cost terms, episode ends."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import sb3_dsach  # noqa: F401  (registers multilane-v0)
+from sb3_dsach.envs.observation import BLOCKS
+from sb3_dsach.envs.rewards import cost_terms, huber, rectangles_overlap, reward_terms
+
+W = 3.75
+LANE1_Y = -1.5 * W  # centre of the middle lane of the ego's direction
+
+
+@pytest.fixture()
+def env():
+    e = gym.make("multilane-v0", config={"junctions": 0}).unwrapped
+    e.reset(seed=0)
+    yield e
+    e.close()
+
+
+def _raw(env, obs):
+    return obs.astype(np.float64) / env.observation_scale
+
+
+def test_car_ahead_fills_slot_zero_and_empty_slots_are_zero(env):
+    obs, _ = env.place_scene(
+        ego={"x": 100.0, "y": LANE1_Y, "u": 10.0}, vehicles=[{"x": 120.0, "lane": 1, "speed": 9.0}], v_ref=10.0
+    )
+    assert obs.shape == (93,) and obs.dtype == np.float32 and np.all(np.isfinite(obs))
+    raw = _raw(env, obs)
+    sur = raw[BLOCKS["o_sur"] :].reshape(8, 8)
+    x, y, c, s, v, length, width, mask = sur[0]
+    assert x == pytest.approx(20.0, abs=1e-4) and y == pytest.approx(0.0, abs=1e-4)
+    assert (c, s) == pytest.approx((1.0, 0.0), abs=1e-6)
+    assert v == pytest.approx(9.0, abs=1e-4)
+    assert (length, width, mask) == pytest.approx((4.8, 1.9, 1.0), abs=1e-5)
+    assert np.all(sur[1:] == 0.0)
+
+
+def test_slots_sorted_by_distance_and_in_ego_frame(env):
+    obs, _ = env.place_scene(
+        ego={"x": 100.0, "y": LANE1_Y, "u": 10.0, "phi": 0.1},
+        vehicles=[
+            {"x": 140.0, "lane": 1, "speed": 9.0},
+            {"x": 90.0, "lane": 0, "speed": 11.0},
+            {"x": 130.0, "lane": 4, "speed": 12.0},  # oncoming
+            {"x": 300.0, "lane": 1, "speed": 9.0},  # beyond perception distance
+        ],
+    )
+    sur = _raw(env, obs)[BLOCKS["o_sur"] :].reshape(8, 8)
+    assert sur[:3, 7].tolist() == [1.0, 1.0, 1.0] and np.all(sur[3:] == 0.0)
+    d = np.hypot(sur[:3, 0], sur[:3, 1])
+    assert np.all(np.diff(d) > 0)
+    # vehicle behind-left: world offset (-10, +3.75) rotated by -phi
+    c, s = math.cos(0.1), math.sin(0.1)
+    assert sur[0, 0] == pytest.approx(-10 * c + W * s, abs=1e-3)
+    assert sur[0, 1] == pytest.approx(10 * s + W * c, abs=1e-3)
+    # oncoming vehicle: relative heading pi - phi
+    onc = sur[np.argmin(np.abs(sur[:3, 4] - 12.0))]
+    assert onc[2] == pytest.approx(math.cos(math.pi - 0.1), abs=1e-4)
+
+
+def test_reference_errors_zero_on_reference_at_desired_speed(env):
+    obs, info = env.place_scene(ego={"x": 50.0, "y": LANE1_Y, "u": 12.0}, reference_lane=1, v_ref=12.0)
+    raw = _raw(env, obs)
+    ref = raw[BLOCKS["o_ref"] : BLOCKS["o_sur"]].reshape(4, 5)
+    assert ref[:, 1] == pytest.approx(0.0, abs=1e-6)  # lateral error
+    assert ref[:, 2] == pytest.approx(1.0) and ref[:, 3] == pytest.approx(0.0, abs=1e-6)
+    assert ref[:, 4] == pytest.approx(0.0, abs=1e-5)  # speed error
+    assert ref[:, 0] == pytest.approx([-12.0 * t for t in (0.0, 0.1, 0.5, 1.0)], abs=1e-4)
+    assert info["e_y"] == 0.0 and info["e_v"] == 0.0 and info["e_phi"] == 0.0
+    assert info["reference"] == "keep"
+    # boundary and ego blocks
+    assert raw[0:2] == pytest.approx([1.5 * W, 1.5 * W], abs=1e-5)
+    obs, _ = env.place_scene(
+        ego={"x": 50.0, "y": LANE1_Y + 0.5, "u": 12.0, "v": 0.2, "w": 0.05, "a_x": 0.3, "delta": 0.01},
+        reference_lane=0,
+        v_ref=10.0,
+    )
+    raw = _raw(env, obs)
+    assert raw[2:9] == pytest.approx([12.0, 0.2, 0.05, 0.01, 0.3, 0.01, 0.3], abs=1e-5)
+    ref = raw[BLOCKS["o_ref"] : BLOCKS["o_sur"]].reshape(4, 5)
+    assert ref[0, 1] == pytest.approx(LANE1_Y + 0.5 + 0.5 * W, abs=1e-5)  # ego minus lane-0 centre
+    assert ref[0, 4] == pytest.approx(2.0, abs=1e-5)
+
+
+def test_candidate_observations_and_set_reference(env):
+    env.place_scene(ego={"x": 50.0, "y": LANE1_Y, "u": 10.0}, reference_lane=1, v_ref=10.0)
+    cands = env.candidate_observations()
+    assert set(cands) == {"left", "keep", "right"}
+    scale = env.observation_scale
+    for name, lane_y in (("left", -0.5 * W), ("keep", LANE1_Y), ("right", -2.5 * W)):
+        raw = cands[name] / scale
+        assert raw[BLOCKS["o_ref"] + 1] == pytest.approx(LANE1_Y - lane_y, abs=1e-5)
+        # everything but o_ref is the current observation's
+        assert np.array_equal(cands[name][:9], cands["keep"][:9])
+    env.set_reference("left")
+    assert env.ref_lane == 0
+    _, _, _, _, info = env.step(np.zeros(2, dtype=np.float32))
+    assert info["reference"] == "left"
+    # the rightmost lane has no right neighbour
+    env.place_scene(ego={"x": 50.0, "y": -2.5 * W, "u": 10.0})
+    assert env.candidate_observations()["right"] is None
+    with pytest.raises(ValueError, match="right"):
+        env.set_reference("right")
+    with pytest.raises(ValueError, match="diagonal"):
+        env.set_reference("diagonal")
+
+
+def test_costs_of_a_car_five_metres_ahead(env):
+    u = 10.0
+    _, info = env.place_scene(ego={"x": 100.0, "y": LANE1_Y, "u": u}, vehicles=[{"x": 105.0, "lane": 1, "speed": u}])
+    ct = info["cost_terms"]
+    gap = 5.0 - 4.8  # centre distance minus the half lengths (4.8 m ego, 4.8 m car)
+    assert ct["c_front"] == pytest.approx(5.0 * (1 - math.tanh(gap / (u * 0.5))))
+    assert ct["c_space_front"] == pytest.approx(5.0 * (1 - math.tanh(gap / 12.0)))
+    assert ct["c_space_side"] == 0.0
+    assert ct["c_b"] == pytest.approx(1.0 * (1 - math.tanh(1.5 * W / 1.8)))
+    assert ct["collision"] == 0.0 and ct["out_of_area"] == 0.0
+    assert info["cost"] == pytest.approx(ct["c_front"] + ct["c_space"] + ct["c_b"])
+    assert info["event"] == "braking"  # front gap below 5 m
+    # a car alongside in the next lane: only the side term
+    _, info = env.place_scene(ego={"x": 100.0, "y": LANE1_Y, "u": u}, vehicles=[{"x": 101.0, "lane": 0, "speed": u}])
+    ct = info["cost_terms"]
+    gap_y = W - (2.0 + 1.9) / 2
+    assert ct["c_space_side"] == pytest.approx(1.0 * (1 - math.tanh(gap_y / 2.0)))
+    assert ct["c_front"] == 0.0 and ct["c_space_front"] == 0.0
+    # at a standstill the front term uses v_eps
+    _, info = env.place_scene(ego={"x": 100.0, "y": LANE1_Y, "u": 0.0}, vehicles=[{"x": 110.0, "lane": 1}])
+    assert info["cost_terms"]["c_front"] == pytest.approx(5.0 * (1 - math.tanh(5.2 / (1.0 * 0.5))))
+
+
+def test_reward_terms_hand_computed(env):
+    v_ref = 10.0
+    _, info = env.place_scene(
+        ego={"x": 50.0, "y": LANE1_Y + 0.5, "u": v_ref + 2.0, "phi": 0.1, "w": 0.2, "a_x": 0.3, "delta": 0.01},
+        reference_lane=1,
+        v_ref=v_ref,
+    )
+    rt = info["reward_terms"]
+    assert rt["r_trac"] == pytest.approx(-2.5 * 0.125 - 0.4 * 1.5 - 0.3 * 0.005)
+    assert rt["r_act"] == pytest.approx(-0.2 * 0.09 - 0.15 * 1e-4)
+    assert rt["r_comf"] == pytest.approx(-0.3 * 0.02)
+    assert rt["r_live"] == 12.0
+    assert rt["reward"] == pytest.approx(rt["r_trac"] + rt["r_act"] + rt["r_comf"] + 12.0)
+    # the comfort term penalises the actuator increments of a step
+    _, reward, _, _, info = env.step(np.array([1.0, -1.0], dtype=np.float32))
+    rt = info["reward_terms"]
+    w_after = env.state[5]
+    assert rt["r_comf"] == pytest.approx(-0.3 * huber(w_after) - 0.2 * 0.25**2 - 0.15 * 0.0065**2)
+    assert reward == pytest.approx(rt["reward"])
+    assert info["a_x"] == pytest.approx(0.55) and info["delta"] == pytest.approx(0.0035)
+
+
+def test_pure_reward_and_cost_functions():
+    assert huber(0.5) == 0.125 and huber(-3.0) == 2.5
+    w = {"rho_y": 2.5, "rho_v": 0.4, "rho_phi": 0.3, "rho_r": 0.3, "rho_acc": 0.2, "rho_delta": 0.15, "r_live": 12.0}
+    rt = reward_terms(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, w)
+    assert rt["reward"] == 12.0
+    cw = {"rho_ft": 5.0, "dt_ft": 0.5, "rho_fs": 5.0, "rho_ss": 1.0, "rho_b": 1.0, "d_front": 50.0,
+          "d_side": 1.8, "d_st": 12.0, "d_ss": 2.0, "d_b": 1.8, "v_eps": 1.0}
+    # the worst vehicle counts; vehicles outside the front area do not
+    ct = cost_terms(np.array([10.0, 30.0, 60.0, 8.0]), np.array([0.0, 0.0, 0.0, 3.0]), np.full(4, 4.8), np.full(4, 2.0),
+                    4.8, 2.0, 10.0, 5.0, 5.0, cw)
+    assert ct["c_front"] == pytest.approx(5.0 * (1 - math.tanh(5.2 / 5.0)))
+    assert ct["front_gap"] == pytest.approx(5.2)
+    # out of the lanes the boundary cost saturates
+    ct = cost_terms(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), 4.8, 2.0, 10.0, -0.3, 11.0, cw)
+    assert ct["c_b"] == 1.0 and ct["c_front"] == 0.0
+    # separating-axis test: touching is not overlapping, a rotated car at a corner is
+    hit = rectangles_overlap(np.array([4.8, 4.79, 4.0, 0.0]), np.array([0.0, 0.0, 2.3, 2.5]),
+                             np.array([0.0, 0.0, math.pi / 4, math.pi / 2]), np.full(4, 4.8), np.full(4, 2.0), 4.8, 2.0)
+    assert hit.tolist() == [False, True, True, True]
+    miss = rectangles_overlap(np.array([4.0]), np.array([3.5]), np.array([0.0]), np.array([4.8]), np.array([2.0]), 4.8, 2.0)
+    assert not miss[0]
+
+
+def test_collision_penalty_and_termination(env):
+    env.place_scene(ego={"x": 100.0, "y": LANE1_Y, "u": 5.0}, vehicles=[{"x": 104.0, "lane": 1, "speed": 0.0}])
+    _, _, terminated, truncated, info = env.step(np.zeros(2, dtype=np.float32))
+    assert info["crashed"] and terminated and not truncated
+    assert info["event"] == "collision"
+    assert info["cost_terms"]["collision"] == 100.0 and info["cost"] >= 100.0
+    assert not info["arrived"]
+    # a crossing car at an angle hits the ego's corner
+    e = gym.make("multilane-v0", config={"junctions": 1, "junction_angle_range": [90.0, 90.0]}).unwrapped
+    e.reset(seed=1)
+    jx = e.geometry.junctions[0].x
+    _, info = e.place_scene(ego={"x": jx, "y": LANE1_Y, "u": 0.0}, crossing=[{"junction": 0, "lane": 0, "s": LANE1_Y + 1.0}])
+    assert info["crashed"]
+
+
+def test_out_of_area_penalty_and_termination(env):
+    env.place_scene(ego={"x": 100.0, "y": -0.05, "u": 10.0, "phi": 0.2})
+    _, _, terminated, _, info = env.step(np.zeros(2, dtype=np.float32))
+    assert info["out_of_area"] and terminated and info["event"] == "out_of_area"
+    assert info["cost_terms"]["out_of_area"] == 400.0 and info["cost"] >= 400.0
+    env.place_scene(ego={"x": 100.0, "y": -3 * W + 0.05, "u": 10.0, "phi": -0.2})
+    _, _, terminated, _, info = env.step(np.zeros(2, dtype=np.float32))
+    assert info["out_of_area"] and terminated
+
+
+def test_arrival_ends_the_episode_without_penalty(env):
+    length = env.config["route_length"]
+    env.place_scene(ego={"x": length - 0.5, "y": LANE1_Y, "u": 10.0})
+    _, _, terminated, truncated, info = env.step(np.zeros(2, dtype=np.float32))
+    assert info["arrived"] and terminated and not truncated
+    assert not info["crashed"] and not info["out_of_area"]
+    assert info["cost_terms"]["collision"] == 0.0 and info["cost_terms"]["out_of_area"] == 0.0
+    assert info["cost"] < 5.0
+    assert info["distance"] == pytest.approx(length + 0.5, abs=0.01)
+
+
+def test_time_limit_truncates():
+    e = gym.make("multilane-v0", config={"duration": 1.0, "junctions": 0}).unwrapped
+    e.reset(seed=0)
+    e.place_scene(ego={"x": 10.0, "y": LANE1_Y, "u": 5.0}, v_ref=5.0)
+    for k in range(10):
+        _, _, terminated, truncated, _ = e.step(np.zeros(2, dtype=np.float32))
+        assert not terminated
+        assert truncated == (k == 9)
