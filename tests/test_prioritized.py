@@ -1,0 +1,106 @@
+import numpy as np
+import pytest
+from gymnasium import spaces
+
+from sb3_dsach.prioritized import EVENT_TYPES, HierarchicalPrioritizedReplayBuffer
+
+OBS = spaces.Box(-1, 1, (3,), np.float32)
+ACT = spaces.Box(-1, 1, (2,), np.float32)
+
+
+def make_buffer(events, size=None, **kwargs):
+    buf = HierarchicalPrioritizedReplayBuffer(size or len(events), OBS, ACT, device="cpu", **kwargs)
+    for i, event in enumerate(events):
+        obs = np.full((1, 3), i, np.float32)
+        buf.add(obs, obs + 0.5, np.zeros((1, 2)), np.array([float(i)]), np.array([False]), [{"cost": 0.1 * i, "event": event}])
+    return buf
+
+
+def test_rare_events_are_sampled_above_their_buffer_share():
+    np.random.seed(0)
+    events = ["collision"] * 10 + ["normal"] * 990
+    buf = make_buffer(events)
+    hits = sum((buf.sample(256).rewards.numpy().ravel() < 10).sum() for _ in range(40))
+    share = hits / (40 * 256)
+    # equal priorities, kappa = 0.5: P(collision) = sqrt(10) / (sqrt(10) + sqrt(990)) ~ 0.091 vs share 0.01
+    assert share == pytest.approx(np.sqrt(10) / (np.sqrt(10) + np.sqrt(990)), abs=0.015)
+    assert share > 5 * 0.01
+
+
+def test_type_share_exponent_one_is_flat_prioritized_replay():
+    buf = make_buffer(["collision"] * 10 + ["normal"] * 90, type_share_exponent=1.0)
+    np.testing.assert_allclose(buf.type_probabilities(), [0.9, 0.0, 0.1, 0.0])
+
+
+def test_priorities_change_sampling_within_a_type():
+    np.random.seed(1)
+    buf = make_buffer(["normal"] * 100)
+    buf.update_priorities(np.arange(100), np.r_[np.full(99, 1e-3), 10.0])  # slot 99 dominates
+    rewards = np.concatenate([buf.sample(256).rewards.numpy().ravel() for _ in range(10)])
+    assert np.mean(rewards == 99.0) > 0.9
+
+
+def test_importance_weights_on_hand_made_buffer():
+    np.random.seed(2)
+    buf = make_buffer(["normal", "normal", "collision", "braking"], priority_eps=1e-12, importance_exponent=0.5)
+    buf.update_priorities(np.arange(4), np.array([1.0, 3.0, 2.0, 2.0]))
+    # counts n = (2, 1, 1, 0), sums S = (4, 2, 2, 0), mean priorities (2, 2, 2): P(k) ∝ n^0.5 * 2
+    p_type = np.array([np.sqrt(2), 1.0, 1.0]) / (np.sqrt(2) + 2)
+    np.testing.assert_allclose(buf.type_probabilities(), [p_type[0], p_type[2], p_type[1], 0.0], rtol=1e-9)
+    p_i = np.array([p_type[0] * 1 / 4, p_type[0] * 3 / 4, p_type[1], p_type[2]])
+    expected = (4 * p_i) ** -0.5
+    batch = buf.sample(64)
+    slots = batch.indices
+    assert set(slots) == {0, 1, 2, 3}
+    w = batch.weights.numpy().ravel()
+    np.testing.assert_allclose(w, expected[slots] / expected[slots].max(), rtol=1e-5)
+    # the batch carries the costs and rewards of the slots it names
+    np.testing.assert_allclose(batch.rewards.numpy().ravel(), slots.astype(np.float32))
+    np.testing.assert_allclose(batch.costs.numpy().ravel(), 0.1 * slots, rtol=1e-5)
+
+
+def test_overwritten_slots_leave_their_type():
+    buf = make_buffer(["collision"] * 3 + ["normal"] * 5, size=4)
+    # the 4 slots now hold normal transitions only
+    assert buf.type_counts.tolist() == [4, 0, 0, 0]
+    assert buf.trees[EVENT_TYPES.index("collision")].total == 0.0
+    np.testing.assert_allclose(buf.type_probabilities(), [1, 0, 0, 0])
+    assert np.all(buf.sample(32).rewards.numpy() >= 4)
+
+
+def test_new_transitions_enter_with_max_priority():
+    buf = make_buffer(["normal"] * 2, size=4)
+    buf.update_priorities(np.array([0]), np.array([50.0]))
+    buf.add(np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 2)), np.zeros(1), np.array([False]), [{"cost": 0.0, "event": "normal"}])
+    assert buf.trees[0][np.array([2])][0] == pytest.approx(50.0)
+
+
+def test_bad_input_is_reported():
+    buf = make_buffer(["normal"], size=4)
+    obs = np.zeros((1, 3))
+    with pytest.raises(KeyError, match="event"):
+        buf.add(obs, obs, np.zeros((1, 2)), np.zeros(1), np.array([False]), [{"cost": 0.0}])
+    with pytest.raises(ValueError, match="'crash'"):
+        buf.add(obs, obs, np.zeros((1, 2)), np.zeros(1), np.array([False]), [{"cost": 0.0, "event": "crash"}])
+    with pytest.raises(ValueError, match="finite"):
+        buf.update_priorities(np.array([0]), np.array([np.nan]))
+    with pytest.raises(ValueError, match="type_share_exponent"):
+        make_buffer(["normal"], type_share_exponent=2.0)
+    with pytest.raises(ValueError, match="empty"):
+        HierarchicalPrioritizedReplayBuffer(4, OBS, ACT, device="cpu").sample(2)
+    lenient = make_buffer(["normal"], size=4, default_event="normal")
+    lenient.add(obs, obs, np.zeros((1, 2)), np.zeros(1), np.array([False]), [{"cost": 0.0}])
+    assert lenient.type_counts[0] == 2
+
+
+def test_multiple_envs_slots_map_to_env_columns():
+    np.random.seed(3)
+    buf = HierarchicalPrioritizedReplayBuffer(8, OBS, ACT, device="cpu", n_envs=2)
+    for t in range(4):
+        obs = np.array([[t, 0, 0], [t, 1, 0]], np.float32)
+        infos = [{"cost": 0.0, "event": "normal"}, {"cost": 1.0, "event": "collision"}]
+        buf.add(obs, obs, np.zeros((2, 2)), np.array([t, 10 + t]), np.array([False, False]), infos)
+    batch = buf.sample(128)
+    env_col = batch.observations.numpy()[:, 1]
+    np.testing.assert_array_equal(env_col == 1, batch.costs.numpy().ravel() == 1.0)
+    np.testing.assert_array_equal(batch.rewards.numpy().ravel() >= 10, env_col == 1)
