@@ -1,0 +1,220 @@
+"""multilane-v0 as a gymnasium / SB3 env: registration, checkers, seeding, config and action checks."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import sb3_dsach  # noqa: F401
+from sb3_dsach.envs import register_envs
+from sb3_dsach.envs.multilane import MultiLaneEnv
+
+INFO_KEYS = {
+    "cost", "cost_terms", "reward_terms", "crashed", "out_of_area", "arrived", "event", "speed", "v_ref",
+    "e_y", "e_phi", "e_v", "a_x", "delta", "distance", "route_length", "reference",
+}
+
+
+def test_registration_and_spaces():
+    register_envs()  # idempotent
+    register_envs()
+    env = gym.make("sb3_dsach:multilane-v0")
+    assert isinstance(env.unwrapped, MultiLaneEnv)
+    assert env.action_space == gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+    assert env.observation_space.shape == (93,) and env.observation_space.dtype == np.float32
+    cfg = MultiLaneEnv.default_config()
+    for key in ("route_length", "duration", "junctions", "reference_redraw_rate", "desired_speed_range",
+                "flow_range", "traffic_density_scale", "screen_width", "scaling"):
+        assert key in cfg
+    obs, info = env.reset(seed=0)
+    assert INFO_KEYS <= set(info)
+    assert env.unwrapped.n_vehicles > 10
+    env.close()
+
+
+def test_gymnasium_and_sb3_checkers():
+    from gymnasium.utils.env_checker import check_env as gym_check
+    from stable_baselines3.common.env_checker import check_env as sb3_check
+
+    env = gym.make("multilane-v0")
+    gym_check(env.unwrapped, skip_render_check=True)
+    sb3_check(env, warn=True)
+    env.close()
+
+
+def test_info_fields_every_step():
+    env = gym.make("multilane-v0")
+    env.reset(seed=2)
+    rng = np.random.default_rng(0)
+    dist = 0.0
+    for _ in range(40):
+        obs, reward, terminated, truncated, info = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
+        assert INFO_KEYS <= set(info)
+        assert np.all(np.isfinite(obs)) and math.isfinite(reward)
+        assert info["cost"] >= 0.0 and info["event"] in {"normal", "braking", "collision", "out_of_area"}
+        assert info["reference"] in {"left", "keep", "right"}
+        assert isinstance(info["crashed"], bool) and isinstance(info["arrived"], bool)
+        assert info["distance"] >= dist - 1e-6
+        dist = info["distance"]
+        assert set(info["cost_terms"]) >= {"c_front", "c_space", "c_b", "collision", "out_of_area"}
+        assert set(info["reward_terms"]) >= {"r_trac", "r_act", "r_comf", "r_live"}
+        if terminated or truncated:
+            break
+
+
+def _rollout(seed, steps=60):
+    env = gym.make("multilane-v0")
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    rng = np.random.default_rng(123)
+    for _ in range(steps):
+        obs, reward, terminated, truncated, info = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
+        out.append(np.append(obs, [reward, info["cost"]]))
+        if terminated or truncated:
+            obs, _ = env.reset()
+            out.append(obs)
+    return out
+
+
+def test_same_seed_same_episode():
+    a, b = _rollout(7), _rollout(7)
+    assert len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b))
+    c = _rollout(8, steps=5)
+    assert not np.array_equal(a[0], c[0])
+    env = gym.make("multilane-v0")
+    o1, _ = env.reset(seed=5)
+    env.step(env.action_space.sample())
+    o2, _ = env.reset(seed=5)
+    assert np.array_equal(o1, o2)
+
+
+def test_nan_action_raises_and_out_of_range_is_clipped():
+    env = gym.make("multilane-v0").unwrapped
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="non-finite"):
+        env.step(np.array([np.nan, 0.0]))
+    with pytest.raises(ValueError, match="2 entries"):
+        env.step(np.zeros(3))
+    a0, d0 = env.a_x, env.delta
+    _, _, _, _, info = env.step(np.array([5.0, -5.0]))
+    assert info["a_x"] == pytest.approx(min(a0 + 0.25, 0.8))
+    assert info["delta"] == pytest.approx(max(d0 - 0.0065, -0.065))
+
+
+@pytest.mark.parametrize(
+    "bad,match",
+    [
+        ({"lanes_per_direction": -1}, "lanes_per_direction"),
+        ({"flow_range": [1200.0, 600.0]}, "reversed"),
+        ({"junction_angle_range": [0.0, 120.0]}, "junction_angle_range"),
+        ({"junction_angle_range": [60.0, 190.0]}, "junction_angle_range"),
+        ({"route_length": -5.0}, "route_length"),
+        ({"desired_speed_range": [15.0, 8.0]}, "reversed"),
+        ({"lane_width": float("nan")}, "lane_width"),
+        ({"junctions": 5, "route_length": 400.0}, "do not fit"),
+        ({"cost_weights": {"rho_ft": -1.0}}, "rho_ft"),
+        ({"cost_weights": {"typo": 1.0}}, "unknown"),
+        ({"no_such_key": 1}, "unknown"),
+        ({"simulation_frequency": 15}, "simulation_frequency"),
+        ({"flow_range": [600.0, 5000.0]}, "flow_range"),
+    ],
+)
+def test_config_validation(bad, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make("multilane-v0", config=bad)
+    env = gym.make("multilane-v0")
+    with pytest.raises(ValueError, match=match):
+        env.reset(options={"config": bad})
+
+
+def test_partial_nested_config_keeps_other_defaults():
+    env = gym.make("multilane-v0", config={"cost_weights": {"rho_ft": 2.0}}).unwrapped
+    assert env.config["cost_weights"]["rho_ft"] == 2.0 and env.config["cost_weights"]["rho_fs"] == 5.0
+
+
+def test_reference_redraws_only_when_enabled():
+    env = gym.make("multilane-v0", config={"reference_redraw_rate": 0.0, "duration": 30.0}).unwrapped
+    env.reset(seed=3)
+    lane = env.ref_lane
+    for _ in range(100):
+        env.step(np.zeros(2))
+        assert env.ref_lane == lane
+    env = gym.make("multilane-v0", config={"reference_redraw_rate": 5.0, "duration": 30.0}).unwrapped
+    env.reset(seed=3)
+    seen = set()
+    for _ in range(100):
+        *_, info = env.step(np.zeros(2))
+        seen.add(env.ref_lane)
+    assert len(seen) >= 2
+
+
+def test_streaming_window_keeps_traffic_bounded_on_a_long_route():
+    env = gym.make(
+        "multilane-v0", config={"route_length": 12000.0, "junctions": 20, "duration": 1000.0, "desired_speed_range": [15.0, 15.0]}
+    ).unwrapped
+    env.reset(seed=0)
+    env.place_scene(ego={"x": 0.0, "y": -1.5 * 3.75, "u": 15.0}, v_ref=15.0, streaming=True)
+    counts, xs = [], []
+    for _ in range(400):
+        _, _, terminated, _, info = env.step(np.zeros(2))
+        counts.append(env.n_vehicles)
+        assert not terminated or info["crashed"]
+        if terminated:
+            break
+        tr = env.traffic
+        if tr.n_main == 0:  # the scene starts empty; the edges refill it every few steps
+            continue
+        xs.append((tr.main[0].min() - env.state[0], tr.main[0].max() - env.state[0]))
+    lo = np.array(xs)
+    # removal runs every spawn_check_interval (0.5 s): vehicles overshoot the edges by at most that
+    slack = 0.5 * 35.0
+    assert lo[:, 0].min() >= -env.config["window_behind"] - slack
+    assert lo[:, 1].max() <= env.config["window_ahead"] + slack
+    assert 20 < np.mean(counts) < 200
+    # every lane carries traffic through the window (refilled at both edges)
+    assert set(env.traffic.lane.tolist()) == set(range(6))
+
+
+def test_crossing_vehicle_yields_then_crosses():
+    cfg = {"junctions": 1, "crossing_traffic": True, "junction_angle_range": [75.0, 75.0], "duration": 60.0}
+    env = gym.make("multilane-v0", config=cfg).unwrapped
+    env.reset(seed=0)
+    jn = env.geometry.junctions[0]
+    s_stop = float(jn.s_stop[0])
+    # ego 1.5 s from the conflict area at a steady 12 m/s: the crossing car must wait at its stop line
+    env.place_scene(
+        ego={"x": jn.box_lo - 18.0, "y": -1.5 * 3.75, "u": 12.0},
+        crossing=[{"junction": 0, "lane": 0, "s": s_stop - 12.0, "speed": 6.0}],
+        v_ref=12.0,
+    )
+    for _ in range(30):
+        env.step(np.zeros(2))
+        assert env.traffic.cross[0, 0] + 2.4 <= s_stop + 0.5  # never past the stop line
+    assert not env.traffic.permission[0]  # the ego is inside the conflict area now
+    assert env.traffic.cross[0, 0] + 2.4 > s_stop - 6.0  # it has moved up to the stop line
+    # the crossing car is observed by the ego (it is within the perception distance)
+    assert env._blocks[2][7] == 1.0
+    # once the ego has passed (and no other main-road vehicle comes) it crosses
+    for _ in range(200):
+        env.step(np.zeros(2))
+    assert env.traffic.permission[0]
+    assert env.traffic.cross[0, 0] > float(jn.s_exit[0])
+
+
+def test_main_traffic_stops_for_a_committed_crossing_car():
+    cfg = {"junctions": 1, "junction_angle_range": [90.0, 90.0]}
+    env = gym.make("multilane-v0", config=cfg).unwrapped
+    env.reset(seed=0)
+    jn = env.geometry.junctions[0]
+    # a slow crossing car already past its stop line, a main-road car approaching lane 2
+    env.place_scene(
+        ego={"x": jn.x - 200.0, "y": -1.5 * 3.75, "u": 0.0},
+        vehicles=[{"x": jn.x - 45.0, "lane": 2, "speed": 10.0}],
+        crossing=[{"junction": 0, "lane": 0, "s": float(jn.s_stop[0]) + 2.0, "speed": 0.5, "v_des": 0.5}],
+    )
+    env.traffic.lane[:] = 2
+    for _ in range(60):
+        env.step(np.array([-1.0, 0.0]))
+    front = env.traffic.main[0, 0] + 2.4
+    assert front < float(jn.lane_conflict_lo[2]) + 0.5
