@@ -63,6 +63,7 @@ STEP_FIELDS = (
     "cost",
     "event",
     "reference",
+    "lane",
     "pref_left",
     "pref_keep",
     "pref_right",
@@ -201,6 +202,7 @@ def rollout_episode(
                 "cost": _info_float(info, "cost"),
                 "event": str(info.get("event", "normal")),
                 "reference": str(info.get("reference", "")),
+                "lane": int(info.get("lane", -1)),
                 "pref_left": values["left"],
                 "pref_keep": values["keep"],
                 "pref_right": values["right"],
@@ -306,7 +308,7 @@ def compute_metrics(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
             "steps": len(ep),
             "distance_m": float(ep[-1]["x"]),
             "cost": float(sum(float(r["cost"]) for r in ep)),
-            "lane_changes": sum(1 for a, b in zip(ep, ep[1:]) if b["reference"] != a["reference"]),
+            "lane_changes": sum(1 for a, b in zip(ep, ep[1:]) if b["lane"] != a["lane"]),
         }
         for ep, outcome in zip(episodes, outcomes)
     ]

@@ -108,7 +108,7 @@ def record_videos(
                     "steps": len(records),
                     "outcome": episode_outcome(records[-1]),
                     "distance_m": records[-1]["x"],
-                    "reference_changes": compute_metrics(records)["per_episode"][0]["lane_changes"],
+                    "lane_changes": compute_metrics(records)["per_episode"][0]["lane_changes"],
                 }
             )
     finally:

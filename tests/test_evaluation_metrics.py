@@ -44,6 +44,7 @@ def make_episode(episode, n_steps, outcome, speed=10.0, e_y=0.0, e_phi=0.0, e_v=
                 "cost": cost,
                 "event": "collision" if (last and outcome == "collision") else "normal",
                 "reference": "keep",
+                "lane": 1,
                 "pref_left": None,
                 "pref_keep": None,
                 "pref_right": None,

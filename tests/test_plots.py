@@ -90,6 +90,7 @@ def synthetic_eval(tmp_path, n_steps=600):
                 "cost": 0.0,
                 "event": "normal",
                 "reference": "keep",
+                "lane": 1,
                 "pref_left": None,
                 "pref_keep": None,
                 "pref_right": None,

@@ -1,0 +1,143 @@
+"""Evaluation on multilane-v0 with scripted policies whose outcome is known."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+import sb3_dsach  # noqa: F401  (registers multilane-v0)
+from sb3_dsach.evaluation import evaluate_policy_scenarios, evaluation_config, held_out_seeds
+
+EMPTY_ROAD = {"flow_range": [0.0, 0.0], "crossing_traffic": False, "reference_redraw_rate": 0.0}
+
+
+class LaneKeeper:
+    """Cascaded P-controller on the observation's preview-0 reference errors (SI via the env's scale)."""
+
+    def __init__(self, scale, k_y=0.1, phi_max=0.05, k_phi=0.5, k_v=0.5):
+        self.scale = np.asarray(scale, dtype=np.float64)
+        self.k_y, self.phi_max, self.k_phi, self.k_v = k_y, phi_max, k_phi, k_v
+
+    def __call__(self, obs):
+        o = np.asarray(obs, dtype=np.float64) / self.scale
+        delta, a_x = o[5], o[6]
+        e_y, e_phi, e_v = o[10], math.atan2(o[12], o[11]), o[13]
+        phi_des = float(np.clip(-self.k_y * e_y, -self.phi_max, self.phi_max))
+        delta_des = self.k_phi * (phi_des - e_phi)
+        a_des = float(np.clip(-self.k_v * e_v, -1.5, 0.8))
+        return np.clip([(a_des - a_x) / 0.25, (delta_des - delta) / 0.0065], -1, 1).astype(np.float32)
+
+
+def steer_hard_left(obs):
+    return np.array([0.0, 1.0], dtype=np.float32)
+
+
+def full_throttle_straight(obs):
+    return np.array([1.0, 0.0], dtype=np.float32)
+
+
+def scale_of(config):
+    env = gym.make("multilane-v0", config=config)
+    try:
+        return env.unwrapped.observation_scale
+    finally:
+        env.close()
+
+
+class StoppedCarAhead(gym.Wrapper):
+    """After each reset: the ego at 10 m/s in lane 1, a stopped car 40 m ahead in the same lane."""
+
+    def reset(self, **kwargs):
+        super().reset(**kwargs)
+        return self.env.unwrapped.place_scene(
+            ego={"x": 0.0, "u": 10.0}, vehicles=[{"x": 40.0, "lane": 1, "speed": 0.0, "v_des": 0.0}]
+        )
+
+
+def test_steering_out_of_the_road_is_out_of_area():
+    result = evaluate_policy_scenarios(
+        steer_hard_left, n_episodes=3, env_config=evaluation_config(overrides=EMPTY_ROAD), progress=False
+    )
+    m = result.metrics
+    assert m["out_of_area_rate"] == 1.0 and m["arrival_rate"] == 0.0 and m["collision_rate"] == 0.0
+    assert all(e["outcome"] == "out_of_area" for e in m["per_episode"])
+    assert result.records[-1]["event"] == "out_of_area" and result.records[-1]["cost"] >= 400.0
+
+
+def test_lane_keeper_on_an_empty_road_arrives():
+    config = evaluation_config(overrides=EMPTY_ROAD)
+    result = evaluate_policy_scenarios(
+        LaneKeeper(scale_of(config)), n_episodes=4, env_config=config, progress=False
+    )
+    m = result.metrics
+    assert m["arrival_rate"] == 1.0 and m["collision_rate"] == 0.0 and m["collisions_per_1000km"] == 0.0
+    route = config.get("route_length", 400.0)
+    assert m["km_driven"] == pytest.approx(4 * route / 1000.0, rel=0.05)
+    assert m["p95_abs_lateral_error"] < 4.0 and m["mean_speed"] > 3.0
+    assert [r["seed"] for r in result.records[:1]] == held_out_seeds(1)
+
+
+def test_full_throttle_into_a_stopped_car_collides():
+    env = StoppedCarAhead(gym.make("multilane-v0", config=evaluation_config(overrides=EMPTY_ROAD)))
+    result = evaluate_policy_scenarios(full_throttle_straight, n_episodes=2, env=env, progress=False)
+    m = result.metrics
+    assert m["collision_rate"] == 1.0 and m["collisions_per_1000km"] > 0
+    last = result.records[-1]
+    assert last["event"] == "collision" and last["crashed"] and 30.0 < last["x"] < 45.0
+
+
+def test_parallel_evaluation_matches_serial():
+    config = evaluation_config(overrides={"duration": 20.0})  # with traffic: mixed outcomes
+    agent = LaneKeeper(scale_of(config), k_y=0.3, k_phi=1.0)
+    serial = evaluate_policy_scenarios(agent, n_episodes=4, env_config=config, progress=False)
+    parallel = evaluate_policy_scenarios(agent, n_episodes=4, env_config=config, n_envs=2, progress=False)
+    assert parallel.metrics == serial.metrics
+    assert parallel.records == serial.records
+
+
+class PreferRightCritic:
+    """A fake SB3 model: actions from the lane keeper, critics that prefer the candidate lying
+    to the right of the ego (value = the ego's lateral offset in that candidate's frame)."""
+
+    def __init__(self, scale):
+        self.keeper = LaneKeeper(scale)
+        self.policy = self
+        self.cost_weight = 1.0
+
+    def predict(self, obs, deterministic=True):
+        return self.keeper(obs), None
+
+    def obs_to_tensor(self, obs):
+        return torch.as_tensor(obs), True
+
+    def _predict(self, obs, deterministic=True):
+        return torch.zeros(obs.shape[0], 2)
+
+    def reward_value(self, obs, actions):
+        return obs[:, 10] * 100.0
+
+    def cost_value(self, obs, actions):
+        return torch.zeros(obs.shape[0])
+
+
+def test_reference_selection_follows_the_critics_and_logs_preferences():
+    config = evaluation_config(overrides={**EMPTY_ROAD, "duration": 40.0})
+    model = PreferRightCritic(scale_of(config))
+    result = evaluate_policy_scenarios(
+        model, n_episodes=2, env_config=config, selection_period=10, progress=False
+    )
+    records = result.records
+    first = records[0]
+    assert first["pref_keep"] is not None and first["pref_right"] is not None
+    assert first["pref_right"] > first["pref_keep"]
+    # the ego ends in the rightmost lane: no candidate to its right
+    assert records[-1]["pref_right"] is None and records[-1]["reference"] == "keep"
+    assert any(r["reference"] == "right" for r in records)
+    off = evaluate_policy_scenarios(
+        model, n_episodes=1, env_config=config, reference_selection=False, progress=False
+    )
+    assert all(r["pref_keep"] is None for r in off.records)
