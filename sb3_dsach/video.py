@@ -64,7 +64,6 @@ def record_videos(
         raise ValueError(f"frame_every must be an integer >= 1, got {frame_every!r}")
     seeds = list(seeds) if seeds is not None else held_out_seeds(n_episodes)
     config = dict(env_config) if env_config is not None else evaluation_config()
-    os.makedirs(os.path.join(out_dir, "frames"), exist_ok=True)
     env = gym.make(env_id, config=config, render_mode="rgb_array")
     fps = int(round(float(env.unwrapped.config.get("policy_frequency", 10))))
     env = RecordVideo(
@@ -75,6 +74,9 @@ def record_videos(
         fps=fps,
         disable_logger=True,
     )
+    os.makedirs(
+        os.path.join(out_dir, "frames"), exist_ok=True
+    )  # after RecordVideo: it warns on existing folders
     selector = (
         ReferenceSelector(agent, period=selection_period)
         if reference_selection and hasattr(agent, "policy")
