@@ -18,6 +18,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+_any = np.logical_or.reduce  # faster than ndarray.any() on small arrays
 from gymnasium import spaces
 from highway_env.envs.common.abstract import AbstractEnv
 
@@ -204,11 +206,13 @@ class MultiLaneEnv(AbstractEnv):
         if x_e.size:
             reach = 0.5 * (math.hypot(self._ego_length, self._ego_width)) + 0.5 * np.hypot(ls, ws)
             near = x_e * x_e + y_e * y_e < reach * reach
-            if near.any():
+            if _any(near):
                 crashed = bool(
-                    rectangles_overlap(
-                        x_e[near], y_e[near], h_rel[near], ls[near], ws[near], self._ego_length, self._ego_width
-                    ).any()
+                    _any(
+                        rectangles_overlap(
+                            x_e[near], y_e[near], h_rel[near], ls[near], ws[near], self._ego_length, self._ego_width
+                        )
+                    )
                 )
         d_left, d_right = g.boundary_distances(y)
         out_of_area = d_left < 0.0 or d_right < 0.0

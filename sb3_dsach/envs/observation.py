@@ -90,9 +90,9 @@ def surrounding_block(
     out = np.zeros((m, SUR_FEATURES))
     if x_e.size:
         d2 = x_e * x_e + y_e * y_e
-        idx = np.flatnonzero(d2 <= perception * perception)
+        idx = (d2 <= perception * perception).nonzero()[0]
         if idx.size:
-            idx = idx[np.argsort(d2[idx], kind="stable")[:m]]
+            idx = idx[d2[idx].argsort(kind="stable")[:m]]
             k = idx.size
             h = h_rel[idx]
             out[:k, 0] = x_e[idx]

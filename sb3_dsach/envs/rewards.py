@@ -26,6 +26,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
+_any = np.logical_or.reduce  # faster than ndarray.any() on small arrays
+
 
 def huber(x: float, delta: float = 1.0) -> float:
     """Huber loss: x^2 / 2 for |x| <= delta, delta (|x| - delta / 2) beyond."""
@@ -81,13 +83,13 @@ def cost_terms(
         half_l = 0.5 * (ego_length + length)
         gap_x = np.maximum(np.abs(x_e) - half_l, 0.0)
         front = (x_e >= 0.0) & (x_e <= weights["d_front"]) & (np.abs(y_e) <= weights["d_side"])
-        if front.any():
+        if _any(front):
             front_gap = float(gap_x[front].min())
             v = max(v_x, weights["v_eps"])
             c_front = weights["rho_ft"] * (1.0 - math.tanh(front_gap / (v * weights["dt_ft"])))
             c_space_front = weights["rho_fs"] * (1.0 - math.tanh(front_gap / weights["d_st"]))
         side = np.abs(x_e) < half_l
-        if side.any():
+        if _any(side):
             gap_y = np.maximum(np.abs(y_e[side]) - 0.5 * (ego_width + width[side]), 0.0)
             c_space_side = weights["rho_ss"] * (1.0 - math.tanh(float(gap_y.min()) / weights["d_ss"]))
     d_min = max(min(d_left, d_right), 0.0)

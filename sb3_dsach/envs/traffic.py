@@ -33,6 +33,8 @@ from typing import Any
 
 import numpy as np
 
+_any = np.logical_or.reduce  # faster than ndarray.any() on small arrays
+
 from sb3_dsach.envs.road import RoadGeometry
 
 # highway-env IDMVehicle defaults (DISTANCE_WANTED = 5 m + LENGTH: a 5 m bumper gap here)
@@ -306,7 +308,7 @@ class Traffic:
             e_vdes = np.concatenate([m[VDES], np.zeros(obs_s.size)])
             n_real = lane_now.size
         key = e_lane * _K + e_s
-        order = np.argsort(key, kind="stable")
+        order = key.argsort(kind="stable")
         return e_lane, e_s, e_v, e_len, e_vdes, n_real, order, key[order]
 
     def _step_main(self, ego: tuple[float, float, float, float, float]) -> None:
@@ -318,7 +320,7 @@ class Traffic:
         onc = lane_t >= n
         # lane the vehicle occupies now (from y), within its direction's lanes
         k_now = np.floor(np.where(onc, m[Y], -m[Y]) / w).astype(np.int64)
-        np.clip(k_now, 0, n - 1, out=k_now)
+        np.minimum(np.maximum(k_now, 0, out=k_now), n - 1, out=k_now)
         lane_now = k_now + np.where(onc, n, 0)
         direction = np.where(onc, -1.0, 1.0)
         s = m[X] * direction
@@ -327,7 +329,7 @@ class Traffic:
         v, v_des, length = m[V], m[VDES], m[LEN]
 
         def leader(query_lane: np.ndarray, query_s: np.ndarray):
-            idx = np.searchsorted(sk, query_lane * _K + query_s, side="right")
+            idx = sk.searchsorted(query_lane * _K + query_s, side="right")
             ok = idx < n_e
             lead = order[np.minimum(idx, n_e - 1)]
             ok &= e_lane[lead] == query_lane
@@ -337,7 +339,7 @@ class Traffic:
         gap = e_s[lead] - s - 0.5 * (e_len[lead] + length)
         acc = idm_acceleration(v, v_des, gap, e_v[lead], ok)
         changing = lane_now != lane_t
-        if changing.any():
+        if _any(changing):
             lead_t, ok_t, _ = leader(lane_t, s)
             gap_t = e_s[lead_t] - s - 0.5 * (e_len[lead_t] + length)
             acc_t = idm_acceleration(v, v_des, gap_t, e_v[lead_t], ok_t)
@@ -349,19 +351,19 @@ class Traffic:
             fire = (m[TIMER] > LANE_CHANGE_DELAY) & ~changing
         else:
             fire = None
-        if fire is not None and fire.any():
+        if fire is not None and _any(fire):
             m[TIMER, fire] = 0.0
             fire &= v >= 1.0
-            if fire.any():
-                self._mobil(np.flatnonzero(fire), acc, lane_now, s, e_lane, e_s, e_v, e_len, e_vdes, n_real,
+            if _any(fire):
+                self._mobil(fire.nonzero()[0], acc, lane_now, s, e_lane, e_s, e_v, e_len, e_vdes, n_real,
                             order, sk, leader)
 
-        np.clip(acc, -ACC_MAX, ACC_MAX, out=acc)
+        np.minimum(np.maximum(acc, -ACC_MAX, out=acc), ACC_MAX, out=acc)
         v_new = np.maximum(v + acc * dt, 0.0)
         m[V] = v_new
         m[X] += direction * v_new * dt
         y_target = self.lane_y[self.lane] + m[OFF]
-        vy = np.clip((y_target - m[Y]) / self.lat_tau, -self.lat_speed, self.lat_speed)
+        vy = np.minimum(np.maximum((y_target - m[Y]) * (1.0 / self.lat_tau), -self.lat_speed), self.lat_speed)
         m[VY] = vy
         m[Y] += vy * dt
 
@@ -380,7 +382,7 @@ class Traffic:
         for side in (-1, 1):
             cand = cur + side
             valid = (cand >= base) & (cand < base + n)
-            if not valid.any():
+            if not _any(valid):
                 continue
             cand_c = np.where(valid, cand, cur)
             pre, pre_ok, pos = leader(cand_c, s_i)
@@ -460,13 +462,13 @@ class Traffic:
         inside = np.where(onc, (front <= hi) & (rear >= lo), (front >= lo) & (rear <= hi))
         reach = v * t_gap
         coming = np.where(onc, (front > hi) & (front - hi < reach), (front < lo) & (lo - front < reach))
-        return bool((inside | coming).any())
+        return bool(_any((inside | coming)))
 
     def _step_crossing(self, ego: tuple[float, float, float, float, float]) -> None:
         dt = self.dt
         if self.streaming and self.steps % self.spawn_interval == 0:
             self._update_junctions(ego[0])
-        if not self.active.any():
+        if not _any(self.active):
             self._obstacles = (np.zeros(0, dtype=np.int64), np.zeros(0))
             return
         for j in np.flatnonzero(self.active):
@@ -477,9 +479,9 @@ class Traffic:
             s, v, v_des, length = c[CS], c[CV], c[CVDES], c[CLEN]
             lane_id = cj * self.n_lanes + cl
             key = lane_id * _K + s
-            order = np.argsort(key, kind="stable")
+            order = key.argsort(kind="stable")
             sk = key[order]
-            idx = np.searchsorted(sk, key, side="right")
+            idx = sk.searchsorted(key, side="right")
             n_c = s.size
             lead = order[np.minimum(idx, n_c - 1)]
             ok = (idx < n_c) & (lane_id[lead] == lane_id)
@@ -487,11 +489,11 @@ class Traffic:
             acc = idm_acceleration(v, v_des, gap, v[lead], ok)
             stop = self._j_stop[cj, cl]
             waiting = (c[CCOMMIT] == 0.0) & ~self.permission[cj]
-            if waiting.any():
+            if _any(waiting):
                 gap_stop = stop + DISTANCE_WANTED - s - 0.5 * length
                 a_stop = idm_acceleration(v, v_des, gap_stop, np.zeros(n_c), np.ones(n_c, dtype=bool))
                 acc = np.where(waiting, np.minimum(acc, a_stop), acc)
-            np.clip(acc, -ACC_MAX, ACC_MAX, out=acc)
+            np.minimum(np.maximum(acc, -ACC_MAX, out=acc), ACC_MAX, out=acc)
             v_new = np.maximum(v + acc * dt, 0.0)
             c[CV] = v_new
             c[CS] += v_new * dt
@@ -507,7 +509,7 @@ class Traffic:
             return np.zeros(0, dtype=np.int64), np.zeros(0)
         cj, cl = self.cross_j, self.cross_lane
         busy = (c[CCOMMIT] > 0.0) & (c[CS] - 0.5 * c[CLEN] < self._j_exit[cj, cl])
-        if not busy.any():
+        if not _any(busy):
             return np.zeros(0, dtype=np.int64), np.zeros(0)
         lanes_out, s_out = [], []
         half_w = 0.5 * self.geometry.lane_width
@@ -523,7 +525,7 @@ class Traffic:
             trailing = np.where(up, y_c - ext, y_c + ext)
             ly = self.lane_y[None, :]
             blocked = np.where(up[:, None], ly + half_w > trailing[:, None], ly - half_w < trailing[:, None])
-            lanes = np.flatnonzero(blocked.any(axis=0))
+            lanes = _any(blocked, axis=0).nonzero()[0]
             if lanes.size:
                 lanes_out.append(lanes)
                 s_out.append(np.where(lanes < n, jn.lane_conflict_lo[lanes], -jn.lane_conflict_hi[lanes]))
@@ -541,7 +543,7 @@ class Traffic:
                 v_des, length, width, off = self._draw_vehicle()
                 s0 = -r + length / 2
                 v0 = v_des
-                if sel.any():
+                if _any(sel):
                     rear = self.cross[CS, sel] - 0.5 * self.cross[CLEN, sel]
                     k = int(np.argmin(rear))
                     if rear[k] - length < s0 + DISTANCE_WANTED:
@@ -550,7 +552,7 @@ class Traffic:
                 self.add_crossing(int(j), c_lane, s0, v0, v_des, length, width, off)
                 self.next_arrival[j, c_lane] += self._headway(self.cross_flow[j, c_lane])
         gone = self.cross[CS] - 0.5 * self.cross[CLEN] > r
-        if gone.any():
+        if _any(gone):
             keep = ~gone
             self.cross = self.cross[:, keep]
             self.cross_j = self.cross_j[keep]
@@ -561,7 +563,7 @@ class Traffic:
         lo, hi = ego_x - self.behind, ego_x + self.ahead
         m = self.main
         out = (m[X] < lo) | (m[X] > hi)
-        if out.any():
+        if _any(out):
             keep = ~out
             self.main = m = m[:, keep]
             self.lane = self.lane[keep]
@@ -651,7 +653,7 @@ class Traffic:
             cy = c[CBY] + c[CS] * c[CDY]
             if mask_x is not None:
                 sel = (cx > mask_x[0]) & (cx < mask_x[1])
-                if sel.any():
+                if _any(sel):
                     xs = np.concatenate([xs, cx[sel]])
                     ys = np.concatenate([ys, cy[sel]])
                     hs = np.concatenate([hs, c[CHEAD, sel]])

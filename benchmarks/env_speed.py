@@ -1,0 +1,180 @@
+"""Steps per second of multilane-v0 against highway-env's highway-v0, measured in the same run.
+
+Yardstick: ``highway-v0`` with ``ContinuousAction``, ``simulation_frequency =
+policy_frequency = 10`` and ``vehicles_count`` = the mean number of traffic vehicles
+multilane-v0 simulated in the same scene (``env.unwrapped.n_vehicles``). Both run random
+actions (``action_space.sample()``) from a fixed seed, single process, resets included.
+
+Scenes: the default config (training scene), a dense one (``traffic_density_scale`` 1.4,
+flows U[1000, 1200] veh/h), and the default traffic on a 500 m and a 12 km route (20
+junctions) to show that the cost per step does not grow with the route length.
+
+    python benchmarks/env_speed.py                 # prints a table, writes benchmarks/results/env_speed.json
+    python benchmarks/env_speed.py --update-docs   # also rewrites the "## Environment" section of docs/benchmarks.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import sb3_dsach  # noqa: F401  (registers multilane-v0)
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENES = {
+    "default": {},
+    "dense": {"traffic_density_scale": 1.4, "flow_range": [1000.0, 1200.0]},
+    "route_500m": {"route_length": 500.0, "junctions": 1, "duration": 1000.0},
+    "route_12km": {"route_length": 12000.0, "junctions": 20, "duration": 1000.0},
+}
+
+
+def run(env: gym.Env, steps: int, seed: int) -> dict:
+    """Steps/s over ``steps`` random-action steps (resets included) and the mean vehicle count."""
+    env.action_space.seed(seed)
+    env.reset(seed=seed)
+    counts, resets = [], 0
+    count = getattr(env.unwrapped, "n_vehicles", None)
+    start, cpu_start = time.perf_counter(), time.process_time()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        if count is not None:
+            counts.append(env.unwrapped.n_vehicles)
+        if terminated or truncated:
+            env.reset()
+            resets += 1
+    elapsed = time.perf_counter() - start
+    cpu = time.process_time() - cpu_start
+    return {
+        "steps": steps,
+        "seconds": elapsed,
+        "steps_per_s": steps / elapsed,
+        "cpu_seconds": cpu,
+        "cpu_steps_per_s": steps / cpu,
+        "resets": resets,
+        "mean_vehicles": float(np.mean(counts)) if counts else None,
+    }
+
+
+def highway_yardstick(vehicles: int, steps: int, seed: int) -> dict:
+    import highway_env  # noqa: F401  (registers highway-v0)
+
+    env = gym.make(
+        "highway-v0",
+        config={
+            "action": {"type": "ContinuousAction"},
+            "vehicles_count": vehicles,
+            "simulation_frequency": 10,
+            "policy_frequency": 10,
+            "duration": 1000,
+        },
+    )
+    out = run(env, steps, seed)
+    out["vehicles_count"] = vehicles
+    env.close()
+    return out
+
+
+def update_docs(results: dict, path: Path) -> None:
+    """Replace the "## Environment" section of docs/benchmarks.md (other sections untouched)."""
+    rows = results["scenes"]
+    lines = [
+        "## Environment",
+        "",
+        "`benchmarks/env_speed.py` (random actions, single process, resets included; "
+        "yardstick: `highway-v0`, ContinuousAction, simulation = policy frequency = 10 Hz, "
+        "`vehicles_count` = the mean traffic count of the multilane-v0 scene, measured in the same run).",
+        f"Machine: {results['machine']}; command: `{results['command']}`.",
+        "",
+        "Wall-clock steps/s depend on the load of the shared machine; the CPU-time columns "
+        "(`time.process_time`) are the steadier measure.",
+        "",
+        "| scene | mean vehicles | multilane-v0 steps/s (wall / CPU) | highway-v0 steps/s, same count (wall / CPU) "
+        "| ratio (wall / CPU) |",
+        "|---|---|---|---|---|",
+    ]
+    for name, r in rows.items():
+        hw = r.get("highway_v0")
+        ml = r["multilane"]
+        hw_s = f"{hw['steps_per_s']:.1f} / {hw['cpu_steps_per_s']:.1f}" if hw else "-"
+        ratio = f"{r['ratio']:.0f}x / {r['cpu_ratio']:.0f}x" if hw else "-"
+        lines.append(
+            f"| {name} | {ml['mean_vehicles']:.0f} | {ml['steps_per_s']:.0f} / {ml['cpu_steps_per_s']:.0f} "
+            f"| {hw_s} | {ratio} |"
+        )
+    flat = results["route_length_ratio"]
+    lines += [
+        "",
+        f"Route length: CPU-time steps/s on the 12 km route / on the 500 m route = {flat:.2f} "
+        "(traffic exists only in the streaming window, so the cost per step is flat).",
+        "",
+    ]
+    section = "\n".join(lines)
+    text = path.read_text() if path.exists() else "# Benchmarks\n\n## Algorithms\n\n## Environment\n"
+    pattern = re.compile(r"^## Environment\n.*?(?=^## |\Z)", re.S | re.M)
+    if pattern.search(text):
+        text = pattern.sub(section + "\n", text)
+    else:
+        text = text.rstrip("\n") + "\n\n" + section + "\n"
+    path.write_text(text)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=5000, help="multilane-v0 steps per scene")
+    parser.add_argument("--yardstick-steps", type=int, default=300, help="highway-v0 steps per scene")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "env_speed.json")
+    parser.add_argument("--update-docs", action="store_true", help="rewrite the Environment section of docs/benchmarks.md")
+    args = parser.parse_args()
+
+    results: dict = {
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
+        "command": "python benchmarks/env_speed.py" + (" --update-docs" if args.update_docs else ""),
+        "scenes": {},
+    }
+    for name, cfg in SCENES.items():
+        env = gym.make("multilane-v0", config=cfg)
+        ml = run(env, args.steps, args.seed)
+        env.close()
+        entry = {"config": cfg, "multilane": ml}
+        if name in ("default", "dense"):
+            hw = highway_yardstick(round(ml["mean_vehicles"]), args.yardstick_steps, args.seed)
+            entry["highway_v0"] = hw
+            entry["ratio"] = ml["steps_per_s"] / hw["steps_per_s"]
+            entry["cpu_ratio"] = ml["cpu_steps_per_s"] / hw["cpu_steps_per_s"]
+        results["scenes"][name] = entry
+        hw_txt = (
+            f"  highway-v0 ({entry['highway_v0']['vehicles_count']} vehicles): "
+            f"{entry['highway_v0']['steps_per_s']:7.1f} steps/s  ratio {entry['ratio']:6.1f}x "
+            f"(CPU time: {entry['highway_v0']['cpu_steps_per_s']:.1f}, ratio {entry['cpu_ratio']:.1f}x)"
+            if "ratio" in entry
+            else ""
+        )
+        print(
+            f"{name:11s} multilane-v0: {ml['steps_per_s']:7.0f} steps/s (CPU time {ml['cpu_steps_per_s']:.0f}; "
+            f"{ml['mean_vehicles']:.0f} vehicles, "
+            f"{ml['resets']} resets){hw_txt}",
+            flush=True,
+        )
+    results["route_length_ratio"] = (
+        results["scenes"]["route_12km"]["multilane"]["cpu_steps_per_s"]
+        / results["scenes"]["route_500m"]["multilane"]["cpu_steps_per_s"]
+    )
+    print(f"12 km / 500 m steps/s ratio (CPU time): {results['route_length_ratio']:.2f}")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(results, indent=2))
+    if args.update_docs:
+        update_docs(results, ROOT / "docs" / "benchmarks.md")
+
+
+if __name__ == "__main__":
+    main()
