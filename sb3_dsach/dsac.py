@@ -277,7 +277,18 @@ class DSAC(OffPolicyAlgorithm):
         self.critic.optimizer.zero_grad(set_to_none=True)
         losses.sum().backward()
         self.critic.optimizer.step()
+        self._update_priorities(replay_data, mean.detach(), target_q)
         return self._critic_log_values(losses.detach(), mean.detach(), std_bar)
+
+    def _update_priorities(self, replay_data: ReplayBufferSamples, mean: th.Tensor, target_q: th.Tensor) -> None:
+        """Prioritized replay: refresh the sampled transitions' importance indicator
+        ``pri = (Q_r,mean - Q_r,target)^2`` (averaged over the reward twins)."""
+        update = getattr(self.replay_buffer, "update_priorities", None)
+        if update is None:
+            return
+        r = self.policy.reward_members
+        td_squared = (mean[r] - th.broadcast_to(target_q, mean.shape)[r]).pow(2).mean(dim=0)
+        update(replay_data.indices, td_squared)  # type: ignore[attr-defined]
 
     def _sample_weights(self, replay_data: ReplayBufferSamples) -> th.Tensor | None:
         """Per-sample importance weights for the critic loss (``None``: uniform replay)."""

@@ -104,3 +104,36 @@ def test_multiple_envs_slots_map_to_env_columns():
     env_col = batch.observations.numpy()[:, 1]
     np.testing.assert_array_equal(env_col == 1, batch.costs.numpy().ravel() == 1.0)
     np.testing.assert_array_equal(batch.rewards.numpy().ravel() >= 10, env_col == 1)
+
+
+@pytest.mark.parametrize("algo_name", ["DSAC", "DSACH", "DSACLag"])
+def test_algorithms_train_with_hierarchical_replay_and_refresh_priorities(algo_name, tmp_path):
+    import gymnasium as gym
+
+    import sb3_dsach
+
+    algo = getattr(sb3_dsach, algo_name)
+    env = gym.make("multilane-v0")
+    model = algo(
+        "MlpPolicy",
+        env,
+        replay_buffer_class=HierarchicalPrioritizedReplayBuffer,
+        policy_kwargs=dict(net_arch=[32, 32]),
+        learning_starts=100,
+        batch_size=64,
+        buffer_size=1_000,
+        train_freq=10,
+        seed=0,
+    )
+    model.learn(400)
+    buf = model.replay_buffer
+    assert isinstance(buf, HierarchicalPrioritizedReplayBuffer)
+    assert buf.type_counts.sum() == 400
+    leaves = np.concatenate([tree[np.arange(buf.pos)] for tree in buf.trees]).reshape(len(EVENT_TYPES), -1).sum(0)
+    # sampled transitions got their TD-error priority, so priorities are no longer all equal
+    assert np.unique(np.round(leaves, 8)).size > 10
+    model.save_replay_buffer(tmp_path / "buffer")
+    model.load_replay_buffer(tmp_path / "buffer")
+    restored = model.replay_buffer
+    np.testing.assert_array_equal(restored.trees[0].tree, buf.trees[0].tree)
+    assert restored.type_counts.tolist() == buf.type_counts.tolist()
