@@ -31,7 +31,8 @@ multilane-v0:
 Pendulum-v1:
   n_timesteps: 20000
   policy: 'MlpPolicy'
-  env_wrapper: sb3_dsach.wrappers.PendulumCostWrapper
+  env_wrapper:                       # info["cost"] = 1 when |theta_dot| > 5 rad/s (swing-up needs ~7.7)
+    - sb3_dsach.config_wrappers.PendulumCostWrapper: {limit: 5.0}
   train_freq: 1                      # Pendulum is short (200 steps/episode): update every step
   gradient_steps: 1
   batch_size: 256

@@ -28,12 +28,13 @@ multilane-v0:
   # DSAC-T reference networks: three hidden layers of 256 with GELU for actor and critics.
   policy_kwargs: "dict(net_arch=[256, 256, 256], activation_fn=nn.GELU)"
 
-# A small safe-control check that trains in minutes on a CPU: the cost is |angular velocity|
-# beyond a limit, put into info["cost"] by the wrapper.
+# A small safe-control check that trains in minutes on a CPU: the cost (1 when |angular velocity|
+# exceeds a limit) conflicts with the swing-up reward; the wrapper puts it into info["cost"].
 Pendulum-v1:
   n_timesteps: 20000
   policy: 'MlpPolicy'
-  env_wrapper: sb3_dsach.wrappers.PendulumCostWrapper
+  env_wrapper:                       # info["cost"] = 1 when |theta_dot| > 5 rad/s (swing-up needs ~7.7)
+    - sb3_dsach.config_wrappers.PendulumCostWrapper: {limit: 5.0}
   train_freq: 1                      # Pendulum is short (200 steps/episode): update every step
   gradient_steps: 1
   batch_size: 256

@@ -26,7 +26,8 @@ Pendulum-v1:
   # info["cost"] so evaluations report the same cost as DSACH's runs.
   n_timesteps: 20000
   policy: 'MlpPolicy'
-  env_wrapper: sb3_dsach.wrappers.PendulumCostWrapper
+  env_wrapper:                       # info["cost"] = 1 when |theta_dot| > 5 rad/s (swing-up needs ~7.7)
+    - sb3_dsach.config_wrappers.PendulumCostWrapper: {limit: 5.0}
   learning_rate: !!float 1e-3
   learning_starts: 1000              # five episodes of random actions (SB3 default: 100)
   buffer_size: 100000

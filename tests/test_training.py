@@ -1,0 +1,192 @@
+"""``python -m sb3_dsach train``: config handling, and a run killed with SIGKILL that resumes."""
+
+from __future__ import annotations
+
+import csv
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from sb3_dsach.checkpoint import list_checkpoints
+from sb3_dsach.training import build_parser, main, parse_overrides, prepare_hyperparams, read_hyperparams
+
+REPO = Path(__file__).resolve().parent.parent
+ALGO = "dsach"
+FREQ = 100
+EPISODE = 20  # short Pendulum episodes so that the monitor file tracks progress finely
+# Tiny networks and warm-up so that a run costs seconds on a shared CPU.
+TINY = [
+    "-params",
+    "learning_starts:50",
+    "buffer_size:5000",
+    "batch_size:32",
+    "policy_kwargs:dict(net_arch=[16, 16])",
+    f"env_kwargs:{{'max_episode_steps': {EPISODE}}}",
+]
+
+
+def _train_cmd(log_dir: Path, timesteps: int, *extra: str) -> list[str]:
+    return [
+        sys.executable,
+        "-m",
+        "sb3_dsach",
+        "train",
+        "--algo",
+        ALGO,
+        "--env",
+        "Pendulum-v1",
+        "--conf-file",
+        str(REPO / "zoo_configs" / f"{ALGO}.yml"),
+        "--timesteps",
+        str(timesteps),
+        "--seed",
+        "3",
+        "--log-dir",
+        str(log_dir),
+        "--checkpoint-freq",
+        str(FREQ),
+        "--device",
+        "cpu",
+        "--no-tensorboard",
+        "--verbose",
+        "0",
+        *TINY,
+        *extra,
+    ]
+
+
+def _env() -> dict[str, str]:
+    return {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}
+
+
+def _monitor_steps(log_dir: Path) -> int:
+    with open(log_dir / "0.monitor.csv") as handle:
+        next(handle)  # JSON header line
+        return sum(int(row["l"]) for row in csv.DictReader(handle))
+
+
+def test_sigkill_then_resume_loses_at_most_one_interval(tmp_path):
+    log_dir = tmp_path / "run"
+    process = subprocess.Popen(
+        _train_cmd(log_dir, 100_000), cwd=tmp_path, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT
+    )
+    try:
+        deadline = time.monotonic() + 90
+        while len(list_checkpoints(log_dir / "checkpoints")) < 2:
+            assert process.poll() is None, process.stdout.read().decode()
+            assert time.monotonic() < deadline, "no checkpoint within 90 s"
+            time.sleep(0.05)
+        time.sleep(0.3)  # kill somewhere inside an interval, possibly while a checkpoint is written
+        process.send_signal(signal.SIGKILL)
+        process.wait(timeout=10)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == -signal.SIGKILL
+    steps_before_kill = _monitor_steps(log_dir)  # completed episodes only: a lower bound
+    assert steps_before_kill >= FREQ
+
+    total = steps_before_kill + 2 * FREQ
+    result = subprocess.run(
+        _train_cmd(log_dir, total, "--resume", "--verbose", "1"),
+        cwd=tmp_path,
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    match = re.search(r"resumed from .*ckpt_(\d+)\.json: (\d+) steps, replay buffer (\d+) transitions", result.stdout)
+    assert match, result.stdout
+    checkpoint_steps, resumed_steps, buffer_size = (int(g) for g in match.groups())
+    assert checkpoint_steps == resumed_steps
+    assert resumed_steps % FREQ == 0  # train_freq 1, one env: checkpoints land on multiples
+    assert steps_before_kill - resumed_steps <= FREQ  # at most one interval lost
+    assert buffer_size == resumed_steps  # every counted transition is in the buffer
+    assert f"{total} steps; model saved" in result.stdout
+
+    from sb3_dsach.training import algorithm_class
+
+    model = algorithm_class(ALGO).load(log_dir / "model.zip", device="cpu", buffer_size=1)
+    assert model.num_timesteps == total
+    assert _monitor_steps(log_dir) >= total - EPISODE  # the monitor file was appended to, not replaced
+
+
+def test_resume_falls_back_past_a_corrupt_checkpoint(tmp_path, capsys):
+    log_dir = tmp_path / "run"
+    assert main(_train_cmd(log_dir, 2 * FREQ)[4:]) == 0
+    assert [t for t, _ in list_checkpoints(log_dir / "checkpoints")] == [FREQ, 2 * FREQ]
+    newest = log_dir / "checkpoints" / f"ckpt_{2 * FREQ:012d}_replay_buffer.pkl"
+    newest.write_bytes(newest.read_bytes()[:100])
+    capsys.readouterr()
+    with pytest.warns(RuntimeWarning, match="truncated or corrupt"):
+        assert main([*_train_cmd(log_dir, 3 * FREQ)[4:], "--resume", "--verbose", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "falling back to the previous checkpoint" in out
+    assert f"resumed from {log_dir / 'checkpoints' / f'ckpt_{FREQ:012d}.json'}: {FREQ} steps" in out
+    assert f"{3 * FREQ} steps; model saved" in out
+
+
+def test_refuses_to_overwrite_or_resume_nothing(tmp_path):
+    from sb3_dsach.checkpoint import CheckpointError
+
+    with pytest.raises(CheckpointError, match="--resume: no checkpoint in"):
+        main([*_train_cmd(tmp_path / "empty", FREQ)[4:], "--resume"])
+    log_dir = tmp_path / "run"
+    assert main(_train_cmd(log_dir, FREQ)[4:]) == 0
+    with pytest.raises(CheckpointError, match="already holds checkpoints: pass --resume"):
+        main(_train_cmd(log_dir, FREQ)[4:])
+
+
+def test_help_documents_the_options(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        build_parser().parse_args(["--help"])
+    assert exit_info.value.code == 0
+    text = capsys.readouterr().out
+    for option in ("--algo", "--env", "--conf-file", "--timesteps", "--seed", "--log-dir", "--checkpoint-freq",
+                   "--resume", "--eval-freq", "--keep-checkpoints"):
+        assert option in text
+
+
+def test_paper_config_maps_to_constructor_arguments():
+    from torch import nn
+
+    setup = prepare_hyperparams(read_hyperparams(REPO / "zoo_configs" / "dsach.yml", "multilane-v0"))
+    assert setup.n_timesteps == 4_000_000  # 2e5 iterations x 20 env steps
+    kwargs = setup.algo_kwargs
+    assert (kwargs["train_freq"], kwargs["gradient_steps"], kwargs["batch_size"]) == (20, 1, 256)
+    assert (kwargs["learning_rate"], kwargs["actor_learning_rate"], kwargs["alpha_learning_rate"]) == (1e-4, 3e-4, 3e-4)
+    assert (kwargs["harmonic_rho"], kwargs["cost_weight"], kwargs["learning_starts"]) == (0.9, 1.0, 10_000)
+    assert kwargs["policy_kwargs"] == {"net_arch": [256, 256, 256], "activation_fn": nn.GELU}
+    assert setup.env_kwargs == {}  # rl-zoo3 does not pass env_kwargs to its eval env: defaults must do
+
+
+def test_hyperparameter_handling_errors_and_schedules():
+    assert parse_overrides(["batch_size:64", "ent_coef:auto", "train_freq:[1, 'episode']"]) == {
+        "batch_size": 64,
+        "ent_coef": "auto",
+        "train_freq": [1, "episode"],
+    }
+    with pytest.raises(ValueError, match="'batch_size64' is not of the form key:value"):
+        parse_overrides(["batch_size64"])
+    setup = prepare_hyperparams({"n_timesteps": 1e3, "learning_rate": "lin_0.001", "train_freq": [1, "step"]})
+    assert setup.n_timesteps == 1000 and setup.algo_kwargs["train_freq"] == (1, "step")
+    assert setup.algo_kwargs["learning_rate"](0.5) == pytest.approx(5e-4)
+    with pytest.raises(ValueError, match="'normalize' is an rl-zoo3 ExperimentManager feature"):
+        prepare_hyperparams({"n_timesteps": 10, "normalize": True})
+    with pytest.raises(ValueError, match="no n_timesteps"):
+        prepare_hyperparams({"policy": "MlpPolicy"})
+    with pytest.raises(ValueError, match="'exp_0.1' is not a number or lin_"):
+        prepare_hyperparams({"n_timesteps": 10, "actor_learning_rate": "exp_0.1"})
+    with pytest.raises(ValueError, match="no entry for 'CartPole-v1'"):
+        read_hyperparams(REPO / "zoo_configs" / "dsach.yml", "CartPole-v1")
+    with pytest.raises(ValueError, match="unknown algorithm 'ppo'"):
+        from sb3_dsach.training import algorithm_class
+
+        algorithm_class("ppo")
