@@ -19,9 +19,12 @@ the origin, ``g_w = p + u e`` with ``u = w + <g_c, e>/||e||^2``, so that
 ``<e, g0> + R ||e||^2 u / ||g_w|| = 0`` has the closed-form root
 ``u = -a sqrt(D) / sqrt(A (R^2 A - a^2))`` (``A = ||e||^2``, ``a = <e, g0>``,
 ``D = ||p||^2``) when ``R^2 A > a^2``; otherwise ``F`` is monotone and the optimum is
-an end point. Convexity makes clipping the root to ``[0, 1]`` exact. All scalars
-are computed in float64 on rescaled copies of the inputs (the problem is positively
-homogeneous), so tiny and huge norms behave like unit ones.
+an end point. Convexity makes clipping the root to ``[0, 1]`` exact. Every scalar
+comes from the float64 Gram matrix of ``(g_r, g_c, g0, e)`` (rescaled by the largest
+entry when squares would over- or underflow; the problem is positively homogeneous),
+reading each quantity from the better-conditioned pair of rows, and ``h`` is formed in
+float64 as a combination of those rows, so tiny, huge and nearly opposite gradients
+are handled to float precision.
 
 Degenerate cases are resolved by taking, among all optimal ``h``, the one closest to
 ``g0``: if ``g_w* = 0`` (a zero gradient, or ``g_r`` and ``g_c`` exactly opposite)
@@ -81,22 +84,24 @@ def _check_inputs(g_r: th.Tensor, g_c: th.Tensor, lam: float, rho: float, max_it
 
 def _solve_w(
     a: float, big_a: float, b_ratio: float, d: float, radius: float, max_iter: int
-) -> tuple[float, bool]:
+) -> tuple[float, float, bool]:
     """Minimise ``F(w) = a w + R sqrt(A (w + b_ratio)^2 + D)`` (+ const) over ``[0, 1]``.
 
-    :return: ``(w*, interior)``, ``interior`` telling whether the unconstrained root was inside.
+    :return: ``(w*, u*, interior)`` with ``u* = w* + b_ratio``; ``interior`` tells whether
+        the stationary point lies strictly inside ``(0, 1)``.
     """
     if big_a == 0.0:  # g_r == g_c: F is constant, every w is optimal
-        return 1.0, False
+        return 1.0, 1.0 + b_ratio, False
     disc = radius * radius * big_a - a * a
     if disc <= 0.0:  # |F'| bounded by R sqrt(A) <= |a|: F monotone, an end point is optimal
-        return (0.0 if a > 0.0 else 1.0), False
+        w = 0.0 if a > 0.0 else 1.0
+        return w, w + b_ratio, False
     u = -a * math.sqrt(d) / math.sqrt(big_a * disc)
     w = u - b_ratio
     if w <= 0.0:
-        return 0.0, False
+        return 0.0, b_ratio, False
     if w >= 1.0:
-        return 1.0, False
+        return 1.0, 1.0 + b_ratio, False
     # Safeguarded Newton polish of F'(u) = a + R A u / sqrt(A u^2 + D) = 0 (F'' = R A D / q^1.5 > 0).
     if d > 0.0:
 
@@ -113,17 +118,32 @@ def _solve_w(
                 break
             u_new = u - g / hess
             g_new = grad(u_new)
-            if not abs(g_new) < abs(g):
+            if not abs(g_new) < abs(g) or not (0.0 < u_new - b_ratio < 1.0):
                 break
             u, g = u_new, g_new
-        w = min(max(u - b_ratio, 0.0), 1.0)
-    return w, True
+        w = u - b_ratio
+    return w, u, True
+
+
+def _combine_and_gram(rows: th.Tensor, lam: float) -> list[list[float]]:
+    """Fill rows 2, 3 with ``g0 = g_r + lam g_c`` and ``e = g_r - g_c``; return the 4x4 Gram matrix.
+
+    The ``tolist`` is the one host sync of the solver.
+    """
+    th.add(rows[0], rows[1], alpha=lam, out=rows[2])
+    th.sub(rows[0], rows[1], out=rows[3])
+    return (rows @ rows.T).tolist()
 
 
 def solve_harmonic(
     g_r: th.Tensor, g_c: th.Tensor, lam: float = 1.0, rho: float = 0.9, max_iter: int = 20
 ) -> HarmonicSolution:
     """Solve the harmonic-gradient problem exactly and return ``h`` with diagnostics.
+
+    Cost: the rows ``g_r, g_c, g0, e = g_r - g_c`` in float64, one 4x4 Gram product and
+    one matrix-vector product for ``h``; the scalar problem is solved on the host in
+    float64. Inner products are read from the pair of rows that is better conditioned
+    (``(g_r, g_c)`` or ``(g0, e)``), which keeps nearly opposite gradients accurate.
 
     :param g_r: gradient of the reward-side actor loss, 1-D
     :param g_c: gradient of the cost-side actor loss, 1-D (same shape, dtype, device)
@@ -133,63 +153,69 @@ def solve_harmonic(
     :return: :class:`HarmonicSolution`
     """
     _check_inputs(g_r, g_c, lam, rho, max_iter)
+    lam = float(lam)
     with th.no_grad():
-        x = g_r.detach().to(th.float64)
-        y = g_c.detach().to(th.float64)
-        # Rescale (h is positively homogeneous in (g_r, g_c)): no overflow/underflow in the dots.
-        scale = th.maximum(x.abs().max(), y.abs().max()) if x.numel() > 0 else x.new_zeros(())
-        safe_scale = th.where(scale > 0, scale, th.ones_like(scale))
-        x = x / safe_scale
-        y = y / safe_scale
-        g0 = x + lam * y
-        e = x - y
-        big_a_t = th.dot(e, e)
-        b_t = th.dot(y, e)
-        inv_a = 1.0 / th.clamp(big_a_t, min=1e-300)
-        p = y - (b_t * inv_a) * e  # closest point of the line g_c + t e to the origin
-        p = p - (th.dot(p, e) * inv_a) * e  # re-orthogonalise against e
-        stats = th.stack(
-            [
-                scale,
-                th.dot(x, x),
-                th.dot(y, y),
-                th.dot(x, y),
-                th.dot(g0, g0),
-                big_a_t,
-                th.dot(e, g0),
-                b_t,
-                th.dot(p, p),
-            ]
-        )
-        scale_v, xx, yy, xy, n02, big_a, a, b, d = stats.tolist()  # the only host sync
-    if not math.isfinite(scale_v) or not all(math.isfinite(v) for v in (xx, yy, xy, n02, big_a, a, b, d)):
-        raise ValueError("g_r and g_c must be finite (got inf or NaN entries)")
+        rows = th.empty((4, g_r.numel()), dtype=th.float64, device=g_r.device)
+        rows[0].copy_(g_r.detach())
+        rows[1].copy_(g_c.detach())
+        gram = _combine_and_gram(rows, lam)
+        scale = 1.0
+        diag = [gram[i][i] for i in range(4)]
+        if not all(math.isfinite(x) for row in gram for x in row) or not (1e-240 < max(diag[:2]) < 1e240):
+            # non-finite input, exact zeros, or squares that over/underflow: rescale (h is homogeneous)
+            biggest = float(rows[:2].abs().max()) if g_r.numel() > 0 else 0.0
+            if not math.isfinite(biggest):
+                raise ValueError("g_r and g_c must be finite (got inf or NaN entries)")
+            if biggest == 0.0:
+                return HarmonicSolution(th.zeros_like(g_r), 1.0, 0.0, False)
+            scale = biggest
+            rows[:2] /= scale
+            gram = _combine_and_gram(rows, lam)
 
-    cosine = xy / math.sqrt(xx * yy) if xx > 0.0 and yy > 0.0 else 0.0
-    cosine = min(max(cosine, -1.0), 1.0)
-    conflict = xy < 0.0
+    rr, rc, cc = gram[0][0], gram[0][1], gram[1][1]
+    n02, a, big_a, b = gram[2][2], gram[2][3], gram[3][3], gram[1][3]  # ||g0||^2, <e,g0>, ||e||^2, <g_c,e>
+    cosine = min(max(rc / math.sqrt(rr * cc), -1.0), 1.0) if rr > 0.0 and cc > 0.0 else 0.0
+    conflict = rc < 0.0
     radius = rho * math.sqrt(n02)
     if radius == 0.0:  # rho = 0 or g0 = 0: the ball is the point g0
         return HarmonicSolution(g_r + lam * g_c, 1.0, cosine, conflict)
 
-    b_ratio = b / big_a if big_a > 0.0 else 0.0
-    w, interior = _solve_w(a, big_a, b_ratio, d, radius, max_iter)
-    with th.no_grad():
-        if interior:
-            u = w + b_ratio
-            norm_gw = math.sqrt(d + big_a * u * u)
-            if d > 0.0 and norm_gw > 0.0:
-                h = g0 + (radius / norm_gw) * (p + u * e)
-            else:  # g_r, g_c exactly opposite: project g0 onto {<e, h> = 0} (inside the ball here)
-                h = g0 - (a / big_a) * e
+    # squared sine of the angle within each basis: the larger one gives the accurate determinant
+    det_xy, det_w = max(rr * cc - rc * rc, 0.0), max(n02 * big_a - a * a, 0.0)
+    use_w_basis = det_w * rr * cc >= det_xy * n02 * big_a
+    if big_a > 0.0:
+        b_ratio = b / big_a
+        d = det_w / ((1.0 + lam) ** 2 * big_a) if use_w_basis else det_xy / big_a
+    else:
+        b_ratio, d = 0.0, 0.0
+    w, u, interior = _solve_w(a, big_a, b_ratio, d, radius, max_iter)
+
+    # h = g0 + R g_w / ||g_w||, as coefficients of the rows (g_r, g_c, g0, e)
+    coef = [0.0, 0.0, 1.0, 0.0]
+    if interior:
+        if d == 0.0:  # exactly opposite: project g0 onto {<e, h> = 0} (inside the ball here)
+            coef[3] = -a / big_a
         else:
-            g_w = x if w == 1.0 else y
-            norm_gw = math.sqrt(xx if w == 1.0 else yy)
-            if norm_gw > 0.0:
-                h = g0 + (radius / norm_gw) * g_w
-            else:  # the chosen gradient is zero: g0 is parallel to the other one and already optimal
-                h = g0
-        h = (h * safe_scale).to(g_r.dtype)
+            if use_w_basis:  # g_w = g0/(1+lam) + (w - 1/(1+lam)) e,  w - 1/(1+lam) = u - a/((1+lam) A)
+                c0, c1 = 1.0 / (1.0 + lam), u - a / ((1.0 + lam) * big_a)
+                q = c0 * c0 * n02 + 2.0 * c0 * c1 * a + c1 * c1 * big_a
+                idx = (2, 3)
+            else:  # g_w = w g_r + (1 - w) g_c
+                c0, c1 = w, 1.0 - w
+                q = c0 * c0 * rr + 2.0 * c0 * c1 * rc + c1 * c1 * cc
+                idx = (0, 1)
+            norm_gw = math.sqrt(max(q, d))  # ||g_w||^2 >= D
+            coef[idx[0]] += radius * c0 / norm_gw
+            coef[idx[1]] += radius * c1 / norm_gw
+    elif w == 1.0:
+        coef[0] = radius / math.sqrt(rr) if rr > 0.0 else 0.0
+    else:  # a zero g_w leaves h = g0: g0 is then parallel to the other gradient and optimal
+        coef[1] = radius / math.sqrt(cc) if cc > 0.0 else 0.0
+    with th.no_grad():
+        h = th.mv(rows.T, rows.new_tensor(coef))
+        if scale != 1.0:
+            h = h * scale
+        h = h.to(g_r.dtype)
     return HarmonicSolution(h, w, cosine, conflict)
 
 

@@ -171,6 +171,31 @@ def test_nearly_opposite_gradients_stay_optimal() -> None:
     assert primal == pytest.approx(harmonic_dual(g_r, g_c, sol.w, 1.3, 0.5), abs=1e-12)
 
 
+@pytest.mark.parametrize("delta", [1e-3, 1e-5, 1e-7])
+def test_nearly_opposite_with_small_nominal_gradient(delta: float) -> None:
+    """g0 = (0, d, d) is tiny next to g_r, g_c: the ball reaches {<g_r,h> = <g_c,h>} (interior w)."""
+    g_r = th.tensor([1.0, delta, 0.0], dtype=th.float64)
+    g_c = th.tensor([-1.0, 0.0, delta], dtype=th.float64)
+    sol = solve_harmonic(g_r, g_c, lam=1.0, rho=0.9)
+    g0 = g_r + g_c
+    assert 0.0 < sol.w < 1.0
+    assert float(th.linalg.vector_norm(sol.h - g0)) <= 0.9 * float(th.linalg.vector_norm(g0)) * (1 + 1e-9)
+    primal = min(float(th.dot(g_r, sol.h)), float(th.dot(g_c, sol.h)))
+    grid = min(harmonic_dual(g_r, g_c, float(w), 1.0, 0.9) for w in np.linspace(0, 1, 2001))
+    scale = float(th.linalg.vector_norm(g0)) ** 2
+    assert primal == pytest.approx(harmonic_dual(g_r, g_c, sol.w, 1.0, 0.9), abs=1e-9 * scale)
+    assert primal >= grid - 1e-9 * scale  # nothing on the dual grid is better
+
+
+@pytest.mark.parametrize("scale", [1e-200, 1e200])
+def test_extreme_float64_norms_are_rescaled(scale: float) -> None:
+    gen = th.Generator().manual_seed(1)
+    g_r, g_c = th.randn(25, generator=gen, dtype=th.float64), th.randn(25, generator=gen, dtype=th.float64)
+    h = harmonic_gradient(g_r * scale, g_c * scale)
+    assert th.isfinite(h).all()
+    th.testing.assert_close(h / scale, harmonic_gradient(g_r, g_c), rtol=1e-12, atol=0)
+
+
 def test_preserves_shape_dtype_device_and_does_not_touch_inputs() -> None:
     g_r, g_c = th.randn(17), th.randn(17)
     g_r_copy, g_c_copy = g_r.clone(), g_c.clone()
