@@ -250,6 +250,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--eval-episodes", type=int, default=5, help="episodes (scenarios) per evaluation")
     parser.add_argument("--vec-env", default="dummy", choices=["dummy", "subproc"], help="VecEnv type for n_envs > 1")
     parser.add_argument("--device", default="auto", help="torch device")
+    parser.add_argument("--num-threads", type=int, default=-1, help="torch CPU threads (-1: torch's default)")
     parser.add_argument("--no-tensorboard", action="store_true", help="do not write TensorBoard events")
     parser.add_argument("--progress-bar", action="store_true", help="show a progress bar (tqdm + rich)")
     parser.add_argument("--verbose", type=int, default=1, help="0: quiet, 1: training logs")
@@ -344,6 +345,10 @@ def train(args: argparse.Namespace) -> Any:
     if args.timesteps is not None and args.timesteps < 1:
         raise ValueError(f"--timesteps must be >= 1, got {args.timesteps}")
     algo_class = algorithm_class(args.algo)
+    if args.num_threads > 0:
+        import torch as th
+
+        th.set_num_threads(args.num_threads)
     if args.env not in gym.envs.registry:
         raise ValueError(f"env {args.env!r} is not registered with gymnasium")
 

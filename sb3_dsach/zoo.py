@@ -40,6 +40,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import rl_zoo3.exp_manager
 import rl_zoo3.hyperparams_opt
 import rl_zoo3.utils
 
@@ -94,6 +95,14 @@ def register_algorithms(inference: bool = False) -> dict[str, type]:
         table.update(entries)
     rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER.update(HYPERPARAMS_SAMPLER)
     rl_zoo3.hyperparams_opt.HYPERPARAMS_CONVERTER.update(HYPERPARAMS_CONVERTER)
+    # rl-zoo3 eval()s YAML strings (policy_kwargs, replay_buffer_class, ...) in its exp_manager
+    # module: make ``sb3_dsach.<module>.<name>`` resolvable there, e.g.
+    # replay_buffer_class: sb3_dsach.prioritized.HierarchicalPrioritizedReplayBuffer
+    # (on the command line quote it as a string: -params "replay_buffer_class:'sb3_dsach....'",
+    # so that the saved config.yml keeps a string, which rl-zoo3's enjoy expects).
+    import sb3_dsach.prioritized  # noqa: F401
+
+    rl_zoo3.exp_manager.sb3_dsach = sb3_dsach  # type: ignore[attr-defined]
     return dict(rl_zoo3.utils.ALGOS)
 
 

@@ -157,3 +157,44 @@ def test_empty_directory_and_bad_arguments(tmp_path):
         AtomicCheckpointCallback(save_freq=10, save_path=tmp_path, keep_last=0)
     with pytest.raises(ValueError, match="keep_last must be >= 1"):
         save_checkpoint(_tiny_sac(), tmp_path, keep_last=0)
+
+
+def _optimizers(obj, prefix="", seen=None):
+    """Every torch optimiser reachable through attributes of ``obj`` (model, policy, networks)."""
+    seen = set() if seen is None else seen
+    found = {}
+    for name, value in vars(obj).items():
+        if id(value) in seen:
+            continue
+        seen.add(id(value))
+        if isinstance(value, th.optim.Optimizer):
+            found[prefix + name] = value
+        elif isinstance(value, th.nn.Module) or (hasattr(value, "__dict__") and type(value).__module__.startswith("sb3_dsach")):
+            found.update(_optimizers(value, f"{prefix}{name}.", seen))
+    return found
+
+
+def test_dsach_checkpoint_restores_every_optimiser_and_costs(tmp_path):
+    import gymnasium as gym
+
+    from sb3_dsach import DSACH
+    from sb3_dsach.config_wrappers import PendulumCostWrapper
+
+    env = PendulumCostWrapper(gym.make("Pendulum-v1"))
+    model = DSACH("MlpPolicy", env, learning_starts=20, buffer_size=500, batch_size=16,
+                  policy_kwargs={"net_arch": [16]}, seed=0, device="cpu")
+    model.learn(80)
+    info = save_checkpoint(model, tmp_path)
+    loaded = load_checkpoint(find_latest_checkpoint(tmp_path), DSACH, env=model.get_env(), device="cpu")
+    assert info.timesteps == loaded.num_timesteps == 80 and loaded._n_updates == model._n_updates
+    np.testing.assert_array_equal(loaded.replay_buffer.costs[:80], model.replay_buffer.costs[:80])
+    assert model.replay_buffer.costs[:80].max() > 0  # the Pendulum cost fired, so costs were really saved
+    before, after = _optimizers(model), _optimizers(loaded)
+    assert len(before) >= 3 and before.keys() == after.keys()  # actor, critics, entropy coefficient
+    for name in before:
+        old, new = before[name].state_dict()["state"], after[name].state_dict()["state"]
+        assert old.keys() == new.keys() and len(old) > 0, name
+        for key in old:
+            assert th.equal(old[key]["exp_avg_sq"], new[key]["exp_avg_sq"]), name
+    for (name, tensor), (_, restored) in zip(model.policy.state_dict().items(), loaded.policy.state_dict().items()):
+        assert th.equal(tensor, restored), name

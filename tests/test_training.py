@@ -190,3 +190,16 @@ def test_hyperparameter_handling_errors_and_schedules():
         from sb3_dsach.training import algorithm_class
 
         algorithm_class("ppo")
+
+
+def test_multilane_with_scenario_evaluation(tmp_path):
+    log_dir = tmp_path / "run"
+    args = ["--algo", "dsach", "--timesteps", "200", "--log-dir", str(log_dir), "--checkpoint-freq", "100",
+            "--eval-freq", "100", "--eval-episodes", "1", "--device", "cpu", "--no-tensorboard", "--verbose", "0",
+            "-params", "learning_starts:100", "buffer_size:1000"]
+    assert main(args) == 0
+    with open(log_dir / "eval_curve.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    assert [int(row["timesteps"]) for row in rows] == [0, 100, 200]
+    assert all(0.0 <= float(row["collision_rate"]) <= 1.0 for row in rows)
+    assert [t for t, _ in list_checkpoints(log_dir / "checkpoints")] == [100, 200]

@@ -182,3 +182,23 @@ def test_two_processes_share_one_optuna_study(tmp_path):
     assert len(complete) == 2  # one trial per worker, in the same study
     assert all("harmonic_rho" in t.params and "cost_weight" in t.params for t in complete)
     assert len({t.params["learning_rate"] for t in complete}) == 2  # different seeds, different samples
+
+
+def test_multilane_paper_config_through_rl_zoo3(tmp_path):
+    """The multilane-v0 entry as written (hierarchical prioritized replay, 256x3 GELU, train_freq 20)."""
+    args = ["train", "--algo", "dsach", "--env", "multilane-v0", "--conf-file", str(REPO / "zoo_configs" / "dsach.yml"),
+            "-n", "160", "-params", "learning_starts:100", "buffer_size:1000", "-f", "logs", "--seed", "0",
+            "--eval-freq", "-1", "--device", "cpu", "--verbose", "0"]
+    _zoo(*args, cwd=tmp_path)
+    config = (tmp_path / "logs" / "dsach" / "multilane-v0_1" / "multilane-v0" / "config.yml").read_text()
+    assert "sb3_dsach.prioritized.HierarchicalPrioritizedReplayBuffer" in config
+
+    from sb3_dsach import DSACH
+    from sb3_dsach.prioritized import HierarchicalPrioritizedReplayBuffer
+
+    model = DSACH.load(tmp_path / "logs" / "dsach" / "multilane-v0_1" / "multilane-v0.zip", device="cpu", buffer_size=1)
+    assert model.num_timesteps == 160 and model.train_freq.frequency == 20
+    assert model.replay_buffer_class is HierarchicalPrioritizedReplayBuffer
+    enjoyed = _zoo("enjoy", "--algo", "dsach", "--env", "multilane-v0", "-f", "logs", "--no-render", "-n", "30",
+                   "--device", "cpu", cwd=tmp_path)
+    assert "Loading logs/dsach/multilane-v0_1/multilane-v0.zip" in enjoyed.stdout

@@ -23,6 +23,8 @@ multilane-v0:
   target_entropy: 'auto'
   buffer_size: 1000000               # DSAC-T reference; 4e6 steps means the oldest transitions are dropped
   learning_starts: 10000             # DSAC-T reference: 1e4 warm-up transitions before the first update
+  # Paper "Training Settings": hierarchical prioritized replay (event type, then TD-error priority).
+  replay_buffer_class: sb3_dsach.prioritized.HierarchicalPrioritizedReplayBuffer
   # DSAC-T reference networks: three hidden layers of 256 with GELU for actor and critics.
   policy_kwargs: "dict(net_arch=[256, 256, 256], activation_fn=nn.GELU)"
 

@@ -25,6 +25,8 @@ multilane-v0:
   cost_weight: 1.0                   # paper lambda: nominal gradient g0 = g_r + lambda g_c
   buffer_size: 1000000               # DSAC-T reference; 4e6 steps means the oldest transitions are dropped
   learning_starts: 10000             # DSAC-T reference: 1e4 warm-up transitions before the first update
+  # Paper "Training Settings": hierarchical prioritized replay (event type, then TD-error priority).
+  replay_buffer_class: sb3_dsach.prioritized.HierarchicalPrioritizedReplayBuffer
   # DSAC-T reference networks: three hidden layers of 256 with GELU for actor and critics.
   policy_kwargs: "dict(net_arch=[256, 256, 256], activation_fn=nn.GELU)"
 
