@@ -218,3 +218,32 @@ def test_main_traffic_stops_for_a_committed_crossing_car():
         env.step(np.array([-1.0, 0.0]))
     front = env.traffic.main[0, 0] + 2.4
     assert front < float(jn.lane_conflict_lo[2]) + 0.5
+
+
+def _overlapping_pairs(xs, ys, hs, ls, ws):
+    """Pairs (i < j) of traffic rectangles that overlap (separating-axis test, broadcast)."""
+    from sb3_dsach.envs.rewards import rectangles_overlap
+
+    dx, dy = xs[None, :] - xs[:, None], ys[None, :] - ys[:, None]
+    c, s = np.cos(hs)[:, None], np.sin(hs)[:, None]
+    xe, ye = dx * c + dy * s, -dx * s + dy * c
+    hit = rectangles_overlap(xe, ye, hs[None, :] - hs[:, None], ls[None, :], ws[None, :], ls[:, None], ws[:, None])
+    return np.argwhere(np.triu(hit, k=1))
+
+
+def test_traffic_does_not_run_into_itself():
+    cfg = {"duration": 100.0, "route_length": 2000.0, "junctions": 3, "crossing_flow_range": [400.0, 800.0]}
+    env = gym.make("multilane-v0", config=cfg).unwrapped
+    env.reset(seed=0)
+    main_main = main_cross = 0
+    steps = 600
+    for _ in range(steps):
+        env.step(np.array([-0.2, 0.0]))  # the ego stops: traffic queues behind it and passes it
+        xs, ys, hs, _, ls, ws = env.traffic.vehicles()
+        pairs = _overlapping_pairs(xs, ys, hs, ls, ws)
+        n_main = env.traffic.n_main
+        cross = (pairs >= n_main).any(axis=1)
+        main_cross += int(cross.sum())
+        main_main += int((~cross).sum())
+    assert main_cross == 0  # crossing traffic yields and main-road traffic stops for committed crossers
+    assert main_main <= steps * 0.02  # rare side scrapes at the end of aborted lane changes at most

@@ -56,6 +56,7 @@ class MultiLaneEnv(AbstractEnv):
         self._preferences: dict[str, float] | None = None
         self._render_cache: dict[str, Any] = {}
         self.traffic: Traffic | None = None
+        self._last_crashed = False
         self.geometry: RoadGeometry | None = None
         super().__init__(config, render_mode)
 
@@ -214,6 +215,7 @@ class MultiLaneEnv(AbstractEnv):
                         )
                     )
                 )
+        self._last_crashed = crashed
         d_left, d_right = g.boundary_distances(y)
         out_of_area = d_left < 0.0 or d_right < 0.0
         arrived = (not crashed) and (not out_of_area) and x >= g.x_end

@@ -47,6 +47,7 @@ DELTA = 4.0
 LANE_CHANGE_MIN_ACC_GAIN = 0.2
 LANE_CHANGE_MAX_BRAKING_IMPOSED = 2.0
 LANE_CHANGE_DELAY = 1.0
+COMMIT_DISTANCE = 10.0  # [m] a crossing vehicle this close to its stop line commits when it has the gap
 MOBIL_CHECK_STEPS = 5  # MOBIL runs every 5 steps for the vehicles whose LANE_CHANGE_DELAY timer expired
 _SQRT_AB = 2.0 * math.sqrt(-COMFORT_ACC_MAX * COMFORT_ACC_MIN)
 _K = 1.0e7  # lane key stride: |s| < 5e6 m always holds
@@ -287,29 +288,50 @@ class Traffic:
         if self.streaming and self.steps % self.spawn_interval == 0:
             self._stream(ego[0])
 
-    def _entries(self, ego: tuple[float, float, float, float, float], lane_now: np.ndarray, s: np.ndarray):
-        """Sorted per-lane entries: traffic, the ego (if in its lanes) and obstacles."""
+    def _entries(
+        self, ego: tuple[float, float, float, float, float], lane_now: np.ndarray, s: np.ndarray, changing: np.ndarray
+    ):
+        """Sorted per-lane entries: traffic (a vehicle changing lane occupies both lanes), the ego
+        (if in its lanes), then obstacles. Entries below ``n_real`` are vehicles."""
         m = self.main
         g = self.geometry
         ex, ey, ev, elen, evdes = ego
         obs_lane, obs_s = self._obstacles
+        ch = changing.nonzero()[0]
+        parts_lane = [lane_now, self.lane[ch]]
+        parts_s = [s, s[ch]]
+        parts_v = [m[V], m[V, ch]]
+        parts_len = [m[LEN], m[LEN, ch]]
+        parts_vdes = [m[VDES], m[VDES, ch]]
+        n_real = lane_now.size + ch.size
         if -g.half_width <= ey <= 0.0:
-            e_lane = np.concatenate([lane_now, [g.ego_lane_of(ey)], obs_lane])
-            e_s = np.concatenate([s, [ex], obs_s])
-            e_v = np.concatenate([m[V], [ev], np.zeros(obs_s.size)])
-            e_len = np.concatenate([m[LEN], [elen], np.zeros(obs_s.size)])
-            e_vdes = np.concatenate([m[VDES], [evdes], np.zeros(obs_s.size)])
-            n_real = lane_now.size + 1
-        else:
-            e_lane = np.concatenate([lane_now, obs_lane])
-            e_s = np.concatenate([s, obs_s])
-            e_v = np.concatenate([m[V], np.zeros(obs_s.size)])
-            e_len = np.concatenate([m[LEN], np.zeros(obs_s.size)])
-            e_vdes = np.concatenate([m[VDES], np.zeros(obs_s.size)])
-            n_real = lane_now.size
+            parts_lane.append([g.ego_lane_of(ey)])
+            parts_s.append([ex])
+            parts_v.append([ev])
+            parts_len.append([elen])
+            parts_vdes.append([evdes])
+            n_real += 1
+        if obs_s.size:
+            zeros = np.zeros(obs_s.size)
+            parts_lane.append(obs_lane)
+            parts_s.append(obs_s)
+            parts_v.append(zeros)
+            parts_len.append(zeros)
+            parts_vdes.append(zeros)
+        e_lane = np.concatenate(parts_lane)
+        e_s = np.concatenate(parts_s)
         key = e_lane * _K + e_s
         order = key.argsort(kind="stable")
-        return e_lane, e_s, e_v, e_len, e_vdes, n_real, order, key[order]
+        return (e_lane, e_s, np.concatenate(parts_v), np.concatenate(parts_len), np.concatenate(parts_vdes),
+                n_real, order, key[order])
+
+    def _lane_now(self, onc: np.ndarray) -> np.ndarray:
+        """Lane each main-road vehicle occupies now (from its y), within its direction's lanes."""
+        n = self.geometry.lanes
+        m = self.main
+        k_now = np.floor(np.where(onc, m[Y], -m[Y]) * (1.0 / self.geometry.lane_width)).astype(np.int64)
+        np.minimum(np.maximum(k_now, 0, out=k_now), n - 1, out=k_now)
+        return k_now + np.where(onc, n, 0)
 
     def _step_main(self, ego: tuple[float, float, float, float, float]) -> None:
         m = self.main
@@ -318,13 +340,11 @@ class Traffic:
         w = self.geometry.lane_width
         lane_t = self.lane
         onc = lane_t >= n
-        # lane the vehicle occupies now (from y), within its direction's lanes
-        k_now = np.floor(np.where(onc, m[Y], -m[Y]) / w).astype(np.int64)
-        np.minimum(np.maximum(k_now, 0, out=k_now), n - 1, out=k_now)
-        lane_now = k_now + np.where(onc, n, 0)
+        lane_now = self._lane_now(onc)
         direction = np.where(onc, -1.0, 1.0)
         s = m[X] * direction
-        e_lane, e_s, e_v, e_len, e_vdes, n_real, order, sk = self._entries(ego, lane_now, s)
+        changing = lane_now != lane_t
+        e_lane, e_s, e_v, e_len, e_vdes, n_real, order, sk = self._entries(ego, lane_now, s, changing)
         n_e = e_lane.size
         v, v_des, length = m[V], m[VDES], m[LEN]
 
@@ -338,12 +358,15 @@ class Traffic:
         lead, ok, _ = leader(lane_now, s)
         gap = e_s[lead] - s - 0.5 * (e_len[lead] + length)
         acc = idm_acceleration(v, v_des, gap, e_v[lead], ok)
-        changing = lane_now != lane_t
         if _any(changing):
             lead_t, ok_t, _ = leader(lane_t, s)
             gap_t = e_s[lead_t] - s - 0.5 * (e_len[lead_t] + length)
             acc_t = idm_acceleration(v, v_des, gap_t, e_v[lead_t], ok_t)
             acc = np.where(changing, np.minimum(acc, acc_t), acc)
+            # abort a lane change that would end overlapping the target lane's leader
+            abort = changing & ok_t & (gap_t < 0.0)
+            if _any(abort):
+                self.lane[abort] = lane_now[abort]
 
         # MOBIL, once per LANE_CHANGE_DELAY per vehicle
         m[TIMER] += dt
@@ -363,7 +386,9 @@ class Traffic:
         m[V] = v_new
         m[X] += direction * v_new * dt
         y_target = self.lane_y[self.lane] + m[OFF]
-        vy = np.minimum(np.maximum((y_target - m[Y]) * (1.0 / self.lat_tau), -self.lat_speed), self.lat_speed)
+        # bounded lateral speed, and no sideways motion without forward motion (|vy| <= 0.25 v)
+        vy_max = np.minimum(0.25 * v_new, self.lat_speed)
+        vy = np.minimum(np.maximum((y_target - m[Y]) * (1.0 / self.lat_tau), -vy_max), vy_max)
         m[VY] = vy
         m[Y] += vy * dt
 
@@ -441,6 +466,8 @@ class Traffic:
                 v_lead = math.inf
                 for s_i, vd, length, width, off in placed[::-1]:
                     v0 = min(vd, v_lead)
+                    if b < 0.0:  # on the approach: slow enough to stop at the stop line (2 m/s^2)
+                        v0 = min(v0, math.sqrt(4.0 * max(b + 3.0 - s_i - length / 2, 0.0)))
                     self.add_crossing(j, c, s_i, v0, vd, length, width, off)
                     v_lead = v0
 
@@ -488,6 +515,10 @@ class Traffic:
             gap = s[lead] - s - 0.5 * (length[lead] + length)
             acc = idm_acceleration(v, v_des, gap, v[lead], ok)
             stop = self._j_stop[cj, cl]
+            # a vehicle near its stop line that has the gap commits: it will not stop any more,
+            # and main-road traffic yields to it from now on (obstacles below)
+            go = (c[CCOMMIT] == 0.0) & self.permission[cj] & (s + 0.5 * length >= stop - COMMIT_DISTANCE)
+            c[CCOMMIT] = np.where(go, 1.0, c[CCOMMIT])
             waiting = (c[CCOMMIT] == 0.0) & ~self.permission[cj]
             if _any(waiting):
                 gap_stop = stop + DISTANCE_WANTED - s - 0.5 * length
@@ -497,7 +528,7 @@ class Traffic:
             v_new = np.maximum(v + acc * dt, 0.0)
             c[CV] = v_new
             c[CS] += v_new * dt
-            c[CCOMMIT] = np.where(c[CS] + 0.5 * length > stop, 1.0, c[CCOMMIT])
+            c[CCOMMIT] = np.where(c[CS] + 0.5 * length > stop + 1.0, 1.0, c[CCOMMIT])  # overran the line
         self._obstacles = self._crossing_obstacles()
         if self.streaming and self.steps % self.spawn_interval == 0:
             self._stream_crossing()
@@ -571,11 +602,12 @@ class Traffic:
         new_lane: list[int] = []
         ego_lane = self.geometry.ego_lane_of(self._ego_y) if self._ego_in_lanes else -1
         lane_arr = self.lane
+        lane_now = self._lane_now(lane_arr >= self.geometry.lanes)
         for lane in range(self.n_lanes):
             flow = self.flow[lane]
             if flow <= 0:
                 continue
-            sel = lane_arr == lane
+            sel = (lane_arr == lane) | (lane_now == lane)
             xs, vs = m[X, sel], m[V, sel]
             if lane == ego_lane:
                 xs, vs = np.append(xs, ego_x), np.append(vs, self._ego_v)
