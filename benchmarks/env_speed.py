@@ -128,12 +128,16 @@ def update_docs(results: dict, path: Path) -> None:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--steps", type=int, default=5000, help="multilane-v0 steps per scene")
     parser.add_argument("--yardstick-steps", type=int, default=300, help="highway-v0 steps per scene")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "env_speed.json")
-    parser.add_argument("--update-docs", action="store_true", help="rewrite the Environment section of docs/benchmarks.md")
+    parser.add_argument(
+        "--update-docs", action="store_true", help="rewrite the Environment section of docs/benchmarks.md"
+    )
     args = parser.parse_args()
 
     results: dict = {

@@ -11,8 +11,23 @@ from sb3_dsach.envs import register_envs
 from sb3_dsach.envs.multilane import MultiLaneEnv
 
 INFO_KEYS = {
-    "cost", "cost_terms", "reward_terms", "crashed", "out_of_area", "arrived", "event", "speed", "v_ref",
-    "e_y", "e_phi", "e_v", "a_x", "delta", "distance", "route_length", "reference",
+    "cost",
+    "cost_terms",
+    "reward_terms",
+    "crashed",
+    "out_of_area",
+    "arrived",
+    "event",
+    "speed",
+    "v_ref",
+    "e_y",
+    "e_phi",
+    "e_v",
+    "a_x",
+    "delta",
+    "distance",
+    "route_length",
+    "reference",
 }
 
 
@@ -24,8 +39,17 @@ def test_registration_and_spaces():
     assert env.action_space == gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
     assert env.observation_space.shape == (93,) and env.observation_space.dtype == np.float32
     cfg = MultiLaneEnv.default_config()
-    for key in ("route_length", "duration", "junctions", "reference_redraw_rate", "desired_speed_range",
-                "flow_range", "traffic_density_scale", "screen_width", "scaling"):
+    for key in (
+        "route_length",
+        "duration",
+        "junctions",
+        "reference_redraw_rate",
+        "desired_speed_range",
+        "flow_range",
+        "traffic_density_scale",
+        "screen_width",
+        "scaling",
+    ):
         assert key in cfg
     obs, info = env.reset(seed=0)
     assert INFO_KEYS <= set(info)
@@ -151,7 +175,13 @@ def test_reference_redraws_only_when_enabled():
 
 def test_streaming_window_keeps_traffic_bounded_on_a_long_route():
     env = gym.make(
-        "multilane-v0", config={"route_length": 12000.0, "junctions": 20, "duration": 1000.0, "desired_speed_range": [15.0, 15.0]}
+        "multilane-v0",
+        config={
+            "route_length": 12000.0,
+            "junctions": 20,
+            "duration": 1000.0,
+            "desired_speed_range": [15.0, 15.0],
+        },
     ).unwrapped
     env.reset(seed=0)
     env.place_scene(ego={"x": 0.0, "y": -1.5 * 3.75, "u": 15.0}, v_ref=15.0, streaming=True)
@@ -227,7 +257,9 @@ def _overlapping_pairs(xs, ys, hs, ls, ws):
     dx, dy = xs[None, :] - xs[:, None], ys[None, :] - ys[:, None]
     c, s = np.cos(hs)[:, None], np.sin(hs)[:, None]
     xe, ye = dx * c + dy * s, -dx * s + dy * c
-    hit = rectangles_overlap(xe, ye, hs[None, :] - hs[:, None], ls[None, :], ws[None, :], ls[:, None], ws[:, None])
+    hit = rectangles_overlap(
+        xe, ye, hs[None, :] - hs[:, None], ls[None, :], ws[None, :], ls[:, None], ws[:, None]
+    )
     return np.argwhere(np.triu(hit, k=1))
 
 

@@ -28,7 +28,9 @@ def _raw(env, obs):
 
 def test_car_ahead_fills_slot_zero_and_empty_slots_are_zero(env):
     obs, _ = env.place_scene(
-        ego={"x": 100.0, "y": LANE1_Y, "u": 10.0}, vehicles=[{"x": 120.0, "lane": 1, "speed": 9.0}], v_ref=10.0
+        ego={"x": 100.0, "y": LANE1_Y, "u": 10.0},
+        vehicles=[{"x": 120.0, "lane": 1, "speed": 9.0}],
+        v_ref=10.0,
     )
     assert obs.shape == (93,) and obs.dtype == np.float32 and np.all(np.isfinite(obs))
     raw = _raw(env, obs)
@@ -113,7 +115,9 @@ def test_candidate_observations_and_set_reference(env):
 
 def test_costs_of_a_car_five_metres_ahead(env):
     u = 10.0
-    _, info = env.place_scene(ego={"x": 100.0, "y": LANE1_Y, "u": u}, vehicles=[{"x": 105.0, "lane": 1, "speed": u}])
+    _, info = env.place_scene(
+        ego={"x": 100.0, "y": LANE1_Y, "u": u}, vehicles=[{"x": 105.0, "lane": 1, "speed": u}]
+    )
     ct = info["cost_terms"]
     gap = 5.0 - 4.8  # centre distance minus the half lengths (4.8 m ego, 4.8 m car)
     assert ct["c_front"] == pytest.approx(5.0 * (1 - math.tanh(gap / (u * 0.5))))
@@ -124,7 +128,9 @@ def test_costs_of_a_car_five_metres_ahead(env):
     assert info["cost"] == pytest.approx(ct["c_front"] + ct["c_space"] + ct["c_b"])
     assert info["event"] == "braking"  # front gap below 5 m
     # a car alongside in the next lane: only the side term
-    _, info = env.place_scene(ego={"x": 100.0, "y": LANE1_Y, "u": u}, vehicles=[{"x": 101.0, "lane": 0, "speed": u}])
+    _, info = env.place_scene(
+        ego={"x": 100.0, "y": LANE1_Y, "u": u}, vehicles=[{"x": 101.0, "lane": 0, "speed": u}]
+    )
     ct = info["cost_terms"]
     gap_y = W - (2.0 + 1.9) / 2
     assert ct["c_space_side"] == pytest.approx(1.0 * (1 - math.tanh(gap_y / 2.0)))
@@ -137,7 +143,15 @@ def test_costs_of_a_car_five_metres_ahead(env):
 def test_reward_terms_hand_computed(env):
     v_ref = 10.0
     _, info = env.place_scene(
-        ego={"x": 50.0, "y": LANE1_Y + 0.5, "u": v_ref + 2.0, "phi": 0.1, "w": 0.2, "a_x": 0.3, "delta": 0.01},
+        ego={
+            "x": 50.0,
+            "y": LANE1_Y + 0.5,
+            "u": v_ref + 2.0,
+            "phi": 0.1,
+            "w": 0.2,
+            "a_x": 0.3,
+            "delta": 0.01,
+        },
         reference_lane=1,
         v_ref=v_ref,
     )
@@ -158,29 +172,69 @@ def test_reward_terms_hand_computed(env):
 
 def test_pure_reward_and_cost_functions():
     assert huber(0.5) == 0.125 and huber(-3.0) == 2.5
-    w = {"rho_y": 2.5, "rho_v": 0.4, "rho_phi": 0.3, "rho_r": 0.3, "rho_acc": 0.2, "rho_delta": 0.15, "r_live": 12.0}
+    w = {
+        "rho_y": 2.5,
+        "rho_v": 0.4,
+        "rho_phi": 0.3,
+        "rho_r": 0.3,
+        "rho_acc": 0.2,
+        "rho_delta": 0.15,
+        "r_live": 12.0,
+    }
     rt = reward_terms(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, w)
     assert rt["reward"] == 12.0
-    cw = {"rho_ft": 5.0, "dt_ft": 0.5, "rho_fs": 5.0, "rho_ss": 1.0, "rho_b": 1.0, "d_front": 50.0,
-          "d_side": 1.8, "d_st": 12.0, "d_ss": 2.0, "d_b": 1.8, "v_eps": 1.0}
+    cw = {
+        "rho_ft": 5.0,
+        "dt_ft": 0.5,
+        "rho_fs": 5.0,
+        "rho_ss": 1.0,
+        "rho_b": 1.0,
+        "d_front": 50.0,
+        "d_side": 1.8,
+        "d_st": 12.0,
+        "d_ss": 2.0,
+        "d_b": 1.8,
+        "v_eps": 1.0,
+    }
     # the worst vehicle counts; vehicles outside the front area do not
-    ct = cost_terms(np.array([10.0, 30.0, 60.0, 8.0]), np.array([0.0, 0.0, 0.0, 3.0]), np.full(4, 4.8), np.full(4, 2.0),
-                    4.8, 2.0, 10.0, 5.0, 5.0, cw)
+    ct = cost_terms(
+        np.array([10.0, 30.0, 60.0, 8.0]),
+        np.array([0.0, 0.0, 0.0, 3.0]),
+        np.full(4, 4.8),
+        np.full(4, 2.0),
+        4.8,
+        2.0,
+        10.0,
+        5.0,
+        5.0,
+        cw,
+    )
     assert ct["c_front"] == pytest.approx(5.0 * (1 - math.tanh(5.2 / 5.0)))
     assert ct["front_gap"] == pytest.approx(5.2)
     # out of the lanes the boundary cost saturates
     ct = cost_terms(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), 4.8, 2.0, 10.0, -0.3, 11.0, cw)
     assert ct["c_b"] == 1.0 and ct["c_front"] == 0.0
     # separating-axis test: touching is not overlapping, a rotated car at a corner is
-    hit = rectangles_overlap(np.array([4.8, 4.79, 4.0, 0.0]), np.array([0.0, 0.0, 2.3, 2.5]),
-                             np.array([0.0, 0.0, math.pi / 4, math.pi / 2]), np.full(4, 4.8), np.full(4, 2.0), 4.8, 2.0)
+    hit = rectangles_overlap(
+        np.array([4.8, 4.79, 4.0, 0.0]),
+        np.array([0.0, 0.0, 2.3, 2.5]),
+        np.array([0.0, 0.0, math.pi / 4, math.pi / 2]),
+        np.full(4, 4.8),
+        np.full(4, 2.0),
+        4.8,
+        2.0,
+    )
     assert hit.tolist() == [False, True, True, True]
-    miss = rectangles_overlap(np.array([4.0]), np.array([3.5]), np.array([0.0]), np.array([4.8]), np.array([2.0]), 4.8, 2.0)
+    miss = rectangles_overlap(
+        np.array([4.0]), np.array([3.5]), np.array([0.0]), np.array([4.8]), np.array([2.0]), 4.8, 2.0
+    )
     assert not miss[0]
 
 
 def test_collision_penalty_and_termination(env):
-    env.place_scene(ego={"x": 100.0, "y": LANE1_Y, "u": 5.0}, vehicles=[{"x": 104.0, "lane": 1, "speed": 0.0}])
+    env.place_scene(
+        ego={"x": 100.0, "y": LANE1_Y, "u": 5.0}, vehicles=[{"x": 104.0, "lane": 1, "speed": 0.0}]
+    )
     _, _, terminated, truncated, info = env.step(np.zeros(2, dtype=np.float32))
     assert info["crashed"] and terminated and not truncated
     assert info["event"] == "collision"
@@ -190,7 +244,9 @@ def test_collision_penalty_and_termination(env):
     e = gym.make("multilane-v0", config={"junctions": 1, "junction_angle_range": [90.0, 90.0]}).unwrapped
     e.reset(seed=1)
     jx = e.geometry.junctions[0].x
-    _, info = e.place_scene(ego={"x": jx, "y": LANE1_Y, "u": 0.0}, crossing=[{"junction": 0, "lane": 0, "s": LANE1_Y + 1.0}])
+    _, info = e.place_scene(
+        ego={"x": jx, "y": LANE1_Y, "u": 0.0}, crossing=[{"junction": 0, "lane": 0, "s": LANE1_Y + 1.0}]
+    )
     assert info["crashed"]
 
 

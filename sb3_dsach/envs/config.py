@@ -163,8 +163,10 @@ def _range(
 
 def _integer(config: Mapping[str, Any], key: str, minimum: int) -> int:
     value = config[key]
-    if isinstance(value, bool) or not isinstance(value, (int,)) and not (
-        isinstance(value, float) and value.is_integer()
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int,))
+        and not (isinstance(value, float) and value.is_integer())
     ):
         raise ValueError(f"config[{key!r}] must be an integer, got {value!r}")
     if value < minimum:
@@ -283,13 +285,18 @@ def validate_config(config: dict[str, Any]) -> None:
 
     v_ref = _range(config, "desired_speed_range", 0.0)
     if v_ref[1] <= 0:
-        raise ValueError(f"config['desired_speed_range'] must reach above 0, got {config['desired_speed_range']!r}")
+        raise ValueError(
+            f"config['desired_speed_range'] must reach above 0, got {config['desired_speed_range']!r}"
+        )
     _positive(config, "reference_redraw_rate", strict=False)
     previews = config["preview_times"]
     if (
         not isinstance(previews, (list, tuple))
         or len(previews) != 4
-        or any(isinstance(p, bool) or not isinstance(p, (int, float)) or not math.isfinite(p) or p < 0 for p in previews)
+        or any(
+            isinstance(p, bool) or not isinstance(p, (int, float)) or not math.isfinite(p) or p < 0
+            for p in previews
+        )
     ):
         raise ValueError(f"config['preview_times'] must be 4 non-negative numbers, got {previews!r}")
 
@@ -310,6 +317,8 @@ def validate_config(config: dict[str, Any]) -> None:
                 raise ValueError(f"config[{key!r}][{name!r}] must be >= 0, got {value!r}")
     for name in ("dt_ft", "d_st", "d_ss", "d_b", "v_eps"):
         if config["cost_weights"][name] <= 0:
-            raise ValueError(f"config['cost_weights'][{name!r}] must be > 0, got {config['cost_weights'][name]!r}")
+            raise ValueError(
+                f"config['cost_weights'][{name!r}] must be > 0, got {config['cost_weights'][name]!r}"
+            )
     _number(config, "braking_threshold")
     _positive(config, "braking_gap", strict=False)

@@ -36,9 +36,7 @@ DEFAULT_PARAMS = BicycleParams()
 State = tuple  # (x, y, phi, u, v, w)
 
 
-def apply_action(
-    action0: float, action1: float, a_x: float, delta: float
-) -> tuple[float, float]:
+def apply_action(action0: float, action1: float, a_x: float, delta: float) -> tuple[float, float]:
     """Map a policy action in [-1, 1]^2 to the new actuator states (a_x, delta).
 
     The action is clipped to [-1, 1], scaled to the increments ``Delta a_x`` in
@@ -80,13 +78,13 @@ def bicycle_step(
         u_n = 0.0
     lk = lf * kf - lr * kr
     v_n = (m * v * u + dt * lk * w - dt * kf * delta * u - dt * m * u * u * w) / (m * u - dt * (kf + kr))
-    w_n = (Iz * w * u + dt * lk * v - dt * lf * kf * delta * u) / (Iz * u - dt * (lf * lf * kf + lr * lr * kr))
+    w_n = (Iz * w * u + dt * lk * v - dt * lf * kf * delta * u) / (
+        Iz * u - dt * (lf * lf * kf + lr * lr * kr)
+    )
     return (x_n, y_n, phi_n, u_n, v_n, w_n)
 
 
-def bicycle_derivatives(
-    state: State, a_x: float, delta: float, p: BicycleParams = DEFAULT_PARAMS
-) -> State:
+def bicycle_derivatives(state: State, a_x: float, delta: float, p: BicycleParams = DEFAULT_PARAMS) -> State:
     """Continuous-time dynamic bicycle model with linear tyres (valid for u > 0).
 
     Slip angles ``alpha_f = (v + lf w) / u - delta``, ``alpha_r = (v - lr w) / u``,

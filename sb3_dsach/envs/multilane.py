@@ -18,8 +18,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-
-_any = np.logical_or.reduce  # faster than ndarray.any() on small arrays
 from gymnasium import spaces
 from highway_env.envs.common.abstract import AbstractEnv
 
@@ -37,6 +35,8 @@ from sb3_dsach.envs.observation import (
 from sb3_dsach.envs.rewards import cost_terms, rectangles_overlap, reward_terms
 from sb3_dsach.envs.road import RoadGeometry, draw_junctions
 from sb3_dsach.envs.traffic import Traffic
+
+_any = np.logical_or.reduce  # faster than ndarray.any() on small arrays
 
 CANDIDATES = ("left", "keep", "right")
 _EVENTS = ("normal", "braking", "collision", "out_of_area")
@@ -75,7 +75,9 @@ class MultiLaneEnv(AbstractEnv):
             known = set(self.default_config())
             unknown = sorted(set(config) - known)
             if unknown:
-                raise ValueError(f"unknown multilane-v0 config keys {unknown}; see MultiLaneEnv.default_config()")
+                raise ValueError(
+                    f"unknown multilane-v0 config keys {unknown}; see MultiLaneEnv.default_config()"
+                )
         super().configure(config)
         validate_config(self.config)
 
@@ -211,7 +213,13 @@ class MultiLaneEnv(AbstractEnv):
                 crashed = bool(
                     _any(
                         rectangles_overlap(
-                            x_e[near], y_e[near], h_rel[near], ls[near], ws[near], self._ego_length, self._ego_width
+                            x_e[near],
+                            y_e[near],
+                            h_rel[near],
+                            ls[near],
+                            ws[near],
+                            self._ego_length,
+                            self._ego_width,
                         )
                     )
                 )
@@ -224,7 +232,13 @@ class MultiLaneEnv(AbstractEnv):
         front_gap = cterms.pop("front_gap")
         cterms["collision"] = self._cw["collision_penalty"] if crashed else 0.0
         cterms["out_of_area"] = self._cw["out_of_area_penalty"] if out_of_area else 0.0
-        cost = cterms["c_front"] + cterms["c_space"] + cterms["c_b"] + cterms["collision"] + cterms["out_of_area"]
+        cost = (
+            cterms["c_front"]
+            + cterms["c_space"]
+            + cterms["c_b"]
+            + cterms["collision"]
+            + cterms["out_of_area"]
+        )
         y_ref = g.lane_centre(self.ref_lane)
         o_ref = reference_errors(y, phi, u, y_ref, self.v_ref, self._previews)
         e_y, e_phi, e_v = y - y_ref, wrap_to_pi(phi), u - self.v_ref

@@ -23,7 +23,15 @@ BLOCKS = {"o_b": 0, "o_ego": 2, "o_ref": 9, "o_sur": 29}
 def observation_scale_vector(scales: Mapping[str, float]) -> np.ndarray:
     """The per-feature scale of each of the 93 entries."""
     o_b = [scales["d"]] * 2
-    o_ego = [scales["v_x"], scales["v_y"], scales["r"], scales["delta"], scales["a_x"], scales["delta"], scales["a_x"]]
+    o_ego = [
+        scales["v_x"],
+        scales["v_y"],
+        scales["r"],
+        scales["delta"],
+        scales["a_x"],
+        scales["delta"],
+        scales["a_x"],
+    ]
     o_ref = [scales["ref_x"], scales["ref_y"], scales["ref_trig"], scales["ref_trig"], scales["ref_v"]] * 4
     o_sur = [
         scales["sur_x"],

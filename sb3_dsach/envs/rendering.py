@@ -48,7 +48,9 @@ def sync_road(env: MultiLaneEnv) -> None:
     cfg = env.config
     if env.road is None or cache.get("geometry") is not env.geometry:
         network = build_road_network(
-            env.geometry, float(cfg["window_behind"]) + 100.0, float(cfg["window_ahead"]) + 100.0,
+            env.geometry,
+            float(cfg["window_behind"]) + 100.0,
+            float(cfg["window_ahead"]) + 100.0,
             float(cfg["crossing_road_length"]),
         )
         env.road = Road(network=network, vehicles=[], np_random=env.np_random, record_history=False)
@@ -95,7 +97,10 @@ class MultiLaneViewer(EnvViewer):
         if env.config.get("show_reference", True):
             self._draw_reference(surface)
         RoadGraphics.display_traffic(
-            env.road, surface, simulation_frequency=env.config["simulation_frequency"], offscreen=self.offscreen
+            env.road,
+            surface,
+            simulation_frequency=env.config["simulation_frequency"],
+            offscreen=self.offscreen,
         )
         if env._preferences:
             self._draw_preferences(surface, env._preferences)

@@ -47,9 +47,15 @@ def reward_terms(
     weights: Mapping[str, float],
 ) -> dict[str, float]:
     """The paper's reward terms; ``reward`` is their sum."""
-    r_trac = -weights["rho_y"] * huber(e_y) - weights["rho_v"] * huber(e_v) - weights["rho_phi"] * huber(e_phi)
+    r_trac = (
+        -weights["rho_y"] * huber(e_y) - weights["rho_v"] * huber(e_v) - weights["rho_phi"] * huber(e_phi)
+    )
     r_act = -weights["rho_acc"] * a_x * a_x - weights["rho_delta"] * delta * delta
-    r_comf = -weights["rho_r"] * huber(r) - weights["rho_acc"] * d_a_x * d_a_x - weights["rho_delta"] * d_delta * d_delta
+    r_comf = (
+        -weights["rho_r"] * huber(r)
+        - weights["rho_acc"] * d_a_x * d_a_x
+        - weights["rho_delta"] * d_delta * d_delta
+    )
     r_live = weights["r_live"]
     return {
         "r_trac": r_trac,

@@ -135,7 +135,9 @@ def draw_junctions(
     return junctions
 
 
-def build_road_network(geometry: RoadGeometry, margin_behind: float, margin_ahead: float, crossing_length: float):
+def build_road_network(
+    geometry: RoadGeometry, margin_behind: float, margin_ahead: float, crossing_length: float
+):
     """highway-env ``RoadNetwork`` of StraightLanes in the render frame (x, -y).
 
     Main-road lanes are split at each junction's conflict area, crossing roads are drawn
@@ -171,12 +173,16 @@ def build_road_network(geometry: RoadGeometry, margin_behind: float, margin_ahea
                 continue
             start, end = ((a, -y), (b, -y)) if forward else ((b, -y), (a, -y))
             tag = "f" if forward else "o"
-            net.add_lane(f"{tag}{seg}", f"{tag}{seg + 1}", StraightLane(start, end, width=w, line_types=types))
+            net.add_lane(
+                f"{tag}{seg}", f"{tag}{seg + 1}", StraightLane(start, end, width=w, line_types=types)
+            )
     for ji, j in enumerate(geometry.junctions):
         for c in range(2 * n):
             k = c if c < n else c - n
             types = line_types(k, c_line if c < n else none)
-            for part, (a, b) in enumerate(((-crossing_length, float(j.s_in[c])), (float(j.s_out[c]), crossing_length))):
+            for part, (a, b) in enumerate(
+                ((-crossing_length, float(j.s_in[c])), (float(j.s_out[c]), crossing_length))
+            ):
                 if b - a < 1.0:
                     continue
                 xa, ya = j.crossing_position(np.array([c]), np.array([a]))

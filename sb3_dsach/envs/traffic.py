@@ -33,9 +33,9 @@ from typing import Any
 
 import numpy as np
 
-_any = np.logical_or.reduce  # faster than ndarray.any() on small arrays
-
 from sb3_dsach.envs.road import RoadGeometry
+
+_any = np.logical_or.reduce  # faster than ndarray.any() on small arrays
 
 # highway-env IDMVehicle defaults (DISTANCE_WANTED = 5 m + LENGTH: a 5 m bumper gap here)
 ACC_MAX = 6.0
@@ -197,8 +197,17 @@ class Traffic:
             raise ValueError(f"lane must be in [0, {self.n_lanes - 1}], got {lane!r}")
         y = float(self.lane_y[lane] + offset) if y is None else float(y)
         col = np.zeros((N_MAIN_FIELDS, 1))
-        col[:, 0] = (x, y, speed, speed if v_des is None else v_des, length, width, offset,
-                     self.rng.uniform(0, LANE_CHANGE_DELAY), 0.0)
+        col[:, 0] = (
+            x,
+            y,
+            speed,
+            speed if v_des is None else v_des,
+            length,
+            width,
+            offset,
+            self.rng.uniform(0, LANE_CHANGE_DELAY),
+            0.0,
+        )
         self.main = np.concatenate([self.main, col], axis=1)
         self.lane = np.append(self.lane, lane)
         return self.n_main - 1
@@ -224,10 +233,19 @@ class Traffic:
         sign = jn.cross_sign[lane]
         off = jn.cross_offset[lane] + offset
         col = np.zeros((N_CROSS_FIELDS, 1))
-        col[:, 0] = (s, speed, speed if v_des is None else v_des, length, width,
-                     jn.x + off * jn.nx, off * jn.ny, sign * jn.ux, sign * jn.uy,
-                     jn.theta if sign > 0 else jn.theta - math.pi,
-                     1.0 if s + length / 2 > jn.s_stop[lane] else 0.0)
+        col[:, 0] = (
+            s,
+            speed,
+            speed if v_des is None else v_des,
+            length,
+            width,
+            jn.x + off * jn.nx,
+            off * jn.ny,
+            sign * jn.ux,
+            sign * jn.uy,
+            jn.theta if sign > 0 else jn.theta - math.pi,
+            1.0 if s + length / 2 > jn.s_stop[lane] else 0.0,
+        )
         self.cross = np.concatenate([self.cross, col], axis=1)
         self.cross_j = np.append(self.cross_j, junction)
         self.cross_lane = np.append(self.cross_lane, lane)
@@ -289,7 +307,11 @@ class Traffic:
             self._stream(ego[0])
 
     def _entries(
-        self, ego: tuple[float, float, float, float, float], lane_now: np.ndarray, s: np.ndarray, changing: np.ndarray
+        self,
+        ego: tuple[float, float, float, float, float],
+        lane_now: np.ndarray,
+        s: np.ndarray,
+        changing: np.ndarray,
     ):
         """Sorted per-lane entries: traffic (a vehicle changing lane occupies both lanes), the ego
         (if in its lanes), then obstacles. Entries below ``n_real`` are vehicles."""
@@ -322,8 +344,16 @@ class Traffic:
         e_s = np.concatenate(parts_s)
         key = e_lane * _K + e_s
         order = key.argsort(kind="stable")
-        return (e_lane, e_s, np.concatenate(parts_v), np.concatenate(parts_len), np.concatenate(parts_vdes),
-                n_real, order, key[order])
+        return (
+            e_lane,
+            e_s,
+            np.concatenate(parts_v),
+            np.concatenate(parts_len),
+            np.concatenate(parts_vdes),
+            n_real,
+            order,
+            key[order],
+        )
 
     def _lane_now(self, onc: np.ndarray) -> np.ndarray:
         """Lane each main-road vehicle occupies now (from its y), within its direction's lanes."""
@@ -337,7 +367,6 @@ class Traffic:
         m = self.main
         dt = self.dt
         n = self.geometry.lanes
-        w = self.geometry.lane_width
         lane_t = self.lane
         onc = lane_t >= n
         lane_now = self._lane_now(onc)
@@ -378,8 +407,21 @@ class Traffic:
             m[TIMER, fire] = 0.0
             fire &= v >= 1.0
             if _any(fire):
-                self._mobil(fire.nonzero()[0], acc, lane_now, s, e_lane, e_s, e_v, e_len, e_vdes, n_real,
-                            order, sk, leader)
+                self._mobil(
+                    fire.nonzero()[0],
+                    acc,
+                    lane_now,
+                    s,
+                    e_lane,
+                    e_s,
+                    e_v,
+                    e_len,
+                    e_vdes,
+                    n_real,
+                    order,
+                    sk,
+                    leader,
+                )
 
         np.minimum(np.maximum(acc, -ACC_MAX, out=acc), ACC_MAX, out=acc)
         v_new = np.maximum(v + acc * dt, 0.0)
@@ -392,7 +434,9 @@ class Traffic:
         m[VY] = vy
         m[Y] += vy * dt
 
-    def _mobil(self, idx, acc, lane_now, s, e_lane, e_s, e_v, e_len, e_vdes, n_real, order, sk, leader) -> None:
+    def _mobil(
+        self, idx, acc, lane_now, s, e_lane, e_s, e_v, e_len, e_vdes, n_real, order, sk, leader
+    ) -> None:
         n = self.geometry.lanes
         cur = lane_now[idx]
         base = np.where(cur >= n, n, 0)
@@ -403,7 +447,6 @@ class Traffic:
         a_cur = acc[idx]
         best_gain = np.full(idx.size, -np.inf)
         best_lane = cur.copy()
-        n_e = e_lane.size
         for side in (-1, 1):
             cand = cur + side
             valid = (cand >= base) & (cand < base + n)
@@ -489,7 +532,7 @@ class Traffic:
         inside = np.where(onc, (front <= hi) & (rear >= lo), (front >= lo) & (rear <= hi))
         reach = v * t_gap
         coming = np.where(onc, (front > hi) & (front - hi < reach), (front < lo) & (lo - front < reach))
-        return bool(_any((inside | coming)))
+        return bool(_any(inside | coming))
 
     def _step_crossing(self, ego: tuple[float, float, float, float, float]) -> None:
         dt = self.dt
