@@ -108,24 +108,47 @@ def test_sampler_and_converter_agree_and_build_a_model(algo):
         study.tell(trial, 0.0)
 
 
-def test_train_checkpoint_resume_enjoy_and_video(tmp_path):
-    """Tiny DSACH run through rl-zoo3's train, resumed to a larger budget, then enjoy and record_video."""
-    _zoo(*_train_args("dsach", 150, "--checkpoint-freq", "100"), cwd=tmp_path)
+def test_killed_train_resumes_then_enjoy_and_video(tmp_path):
+    """DSACH through rl-zoo3's train, killed with SIGKILL, resumed with --resume; then enjoy, record_video."""
+    import signal
+    import time
+
+    from sb3_dsach.checkpoint import list_checkpoints
+
     run = tmp_path / "logs" / "dsach" / "Pendulum-v1_1"
-    assert (run / "Pendulum-v1.zip").is_file()
-    assert sorted(p.name for p in (run / "checkpoints").glob("*.json")) == [
-        "ckpt_000000000100.json",
-        "ckpt_000000000150.json",
-    ]
-    resumed = _zoo(*_train_args("dsach", 250, "--checkpoint-freq", "100", "--resume"), cwd=tmp_path)
+    process = subprocess.Popen(
+        [sys.executable, "-m", "sb3_dsach.zoo", *_train_args("dsach", 100_000, "--checkpoint-freq", "100")],
+        cwd=tmp_path, env={**os.environ, "OMP_NUM_THREADS": "1"}, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+    )
+    try:
+        deadline = time.monotonic() + 90
+        while len(list_checkpoints(run / "checkpoints")) < 2:
+            assert process.poll() is None, process.stdout.read().decode()[-3000:]
+            assert time.monotonic() < deadline, "no checkpoint within 90 s"
+            time.sleep(0.05)
+        process.send_signal(signal.SIGKILL)
+        process.wait(timeout=10)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert not (run / "Pendulum-v1.zip").exists()  # killed before the end
+    last = list_checkpoints(run / "checkpoints")[-1][0]
+    assert last >= 200 and last % 100 == 0
+
+    total = last + 100
+    resumed = _zoo(*_train_args("dsach", total, "--checkpoint-freq", "100", "--resume"), cwd=tmp_path)
     assert f"Resuming {Path('logs') / 'dsach' / 'Pendulum-v1_1'}" in resumed.stdout
-    assert "(150 steps)" in resumed.stdout
+    match = re.search(r"ckpt_\d+\.json \((\d+) steps\)", resumed.stdout)
+    assert match and last <= int(match.group(1)) <= last + 100, resumed.stdout[-2000:]
     assert not (tmp_path / "logs" / "dsach" / "Pendulum-v1_2").exists()  # same run folder
+    with open(run / "0.monitor.csv") as handle:  # appended to, not replaced: the episodes before the kill stay
+        episode_steps = sum(int(line.split(",")[1]) for line in list(handle)[2:])
+    assert episode_steps >= total - 20
 
     from sb3_dsach import DSACH
 
     model = DSACH.load(run / "Pendulum-v1.zip", device="cpu", buffer_size=1)
-    assert model.num_timesteps == 250
+    assert model.num_timesteps == total
 
     enjoyed = _zoo("enjoy", "--algo", "dsach", "--env", "Pendulum-v1", "-f", "logs", "--no-render", "-n", "45",
                    "--env-kwargs", "max_episode_steps:20", "--device", "cpu", cwd=tmp_path)
