@@ -3,7 +3,7 @@
 Yardstick: ``highway-v0`` with ``ContinuousAction``, ``simulation_frequency =
 policy_frequency = 10`` and ``vehicles_count`` = the mean number of traffic vehicles
 multilane-v0 simulated in the same scene (``env.unwrapped.n_vehicles``). Both run random
-actions (``action_space.sample()``) from a fixed seed, single process, resets included.
+actions (uniform, drawn beforehand) from a fixed seed, single process, resets included.
 
 Scenes: the default config (training scene), a dense one (``traffic_density_scale`` 1.4,
 flows U[1000, 1200] veh/h), and the default traffic on a 500 m and a 12 km route (20
@@ -38,14 +38,19 @@ SCENES = {
 
 
 def run(env: gym.Env, steps: int, seed: int) -> dict:
-    """Steps/s over ``steps`` random-action steps (resets included) and the mean vehicle count."""
-    env.action_space.seed(seed)
+    """Steps/s over ``steps`` random-action steps (resets included) and the mean vehicle count.
+
+    The actions are drawn beforehand (uniform in the action box), so that the sampler's own
+    cost is not measured.
+    """
+    low, high = env.action_space.low, env.action_space.high
+    actions = np.random.default_rng(seed).uniform(low, high, size=(steps, *low.shape)).astype(np.float32)
     env.reset(seed=seed)
     counts, resets = [], 0
     count = getattr(env.unwrapped, "n_vehicles", None)
     start, cpu_start = time.perf_counter(), time.process_time()
-    for _ in range(steps):
-        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+    for k in range(steps):
+        _, _, terminated, truncated, _ = env.step(actions[k])
         if count is not None:
             counts.append(env.unwrapped.n_vehicles)
         if terminated or truncated:

@@ -53,34 +53,46 @@ _SQRT_AB = 2.0 * math.sqrt(-COMFORT_ACC_MAX * COMFORT_ACC_MIN)
 _K = 1.0e7  # lane key stride: |s| < 5e6 m always holds
 
 # main-road fields (rows of Traffic.main)
-X, Y, V, VDES, LEN, WID, OFF, TIMER, VY = range(9)
-N_MAIN_FIELDS = 9
+X, Y, V, VDES, LEN, WID, OFF, TIMER, VY, DIR = range(10)  # DIR: +1 ego direction, -1 oncoming
+N_MAIN_FIELDS = 10
 # crossing fields (rows of Traffic.cross)
-CS, CV, CVDES, CLEN, CWID, CBX, CBY, CDX, CDY, CHEAD, CCOMMIT = range(11)
-N_CROSS_FIELDS = 11
+CS, CV, CVDES, CLEN, CWID, CBX, CBY, CDX, CDY, CHEAD, CCOMMIT, CSTOP = range(12)
+N_CROSS_FIELDS = 12
+_VIEW_ROWS = [X, Y, VY, V, LEN, WID]  # rows 2, 3 are overwritten with heading, speed
+_CROSS_VIEW_ROWS = [CS, CS, CHEAD, CV, CLEN, CWID]  # rows 0, 1 are overwritten with x, y
 
 
-def idm_acceleration(
-    v: np.ndarray, v_des: np.ndarray, gap: np.ndarray, v_lead: np.ndarray, has_lead: np.ndarray
-) -> np.ndarray:
-    """IDM acceleration (highway-env parameters) with bumper-to-bumper ``gap`` to the leader.
-
-    ``a = a_max (1 - (v / v_des)^4) - a_max (s* / gap)^2`` with
-    ``s* = s0 + max(0, v T + v (v - v_lead) / (2 sqrt(a b)))``; the interaction term only
-    where ``has_lead``. Not clipped (callers clip to +-ACC_MAX).
-    """
+def idm_free(v: np.ndarray, v_des: np.ndarray) -> np.ndarray:
+    """Free-road IDM term ``a_max (1 - (v / v_des)^4)``."""
     r = v / np.maximum(v_des, 0.01)
     r *= r
     r *= r
-    a = COMFORT_ACC_MAX - COMFORT_ACC_MAX * r
+    return COMFORT_ACC_MAX - COMFORT_ACC_MAX * r
+
+
+def idm_interaction(v: np.ndarray, gap: np.ndarray, v_lead: np.ndarray | float) -> np.ndarray:
+    """IDM interaction term ``a_max (s* / gap)^2``, ``s* = s0 + max(0, v T + v (v - v_lead) / (2 sqrt(a b)))``."""
     s_star = v * (TIME_WANTED + (v - v_lead) * (1.0 / _SQRT_AB))
     np.maximum(s_star, 0.0, out=s_star)
     s_star += DISTANCE_WANTED
     s_star /= np.maximum(gap, 0.01)
     s_star *= s_star
-    s_star *= has_lead
-    a -= COMFORT_ACC_MAX * s_star
-    return a
+    s_star *= COMFORT_ACC_MAX
+    return s_star
+
+
+def idm_acceleration(
+    v: np.ndarray, v_des: np.ndarray, gap: np.ndarray, v_lead: np.ndarray | float, has_lead: np.ndarray | bool
+) -> np.ndarray:
+    """IDM acceleration (highway-env parameters) with bumper-to-bumper ``gap`` to the leader.
+
+    ``a = a_max (1 - (v / v_des)^4) - a_max (s* / gap)^2`` with
+    ``s* = s0 + max(0, v T + v (v - v_lead) / (2 sqrt(a b)))``; the interaction term only
+    where ``has_lead``. Not clipped (callers clip to +-ACC_MAX). Several leaders (current
+    and target lane, a stop line): subtract the largest interaction term, which equals
+    the minimum of the accelerations.
+    """
+    return idm_free(v, v_des) - idm_interaction(v, gap, v_lead) * has_lead
 
 
 class Traffic:
@@ -129,10 +141,10 @@ class Traffic:
         self.cross = np.zeros((N_CROSS_FIELDS, 0))
         self.cross_j = np.zeros(0, dtype=np.int64)
         self.cross_lane = np.zeros(0, dtype=np.int64)
+        self._cross_dirty = True
         self._obstacles: tuple[np.ndarray, np.ndarray] = (np.zeros(0, dtype=np.int64), np.zeros(0))
         # per junction, as arrays for the vectorised crossing step
         js = geometry.junctions
-        self._j_stop = np.array([jn.s_stop for jn in js]).reshape(j, 2 * n)
         self._j_exit = np.array([jn.s_exit for jn in js]).reshape(j, 2 * n)
 
     # ------------------------------------------------------------------ sizes
@@ -207,6 +219,7 @@ class Traffic:
             offset,
             self.rng.uniform(0, LANE_CHANGE_DELAY),
             0.0,
+            self.lane_dir[lane],
         )
         self.main = np.concatenate([self.main, col], axis=1)
         self.lane = np.append(self.lane, lane)
@@ -222,7 +235,7 @@ class Traffic:
         length: float = 4.8,
         width: float = 1.9,
         offset: float = 0.0,
-    ) -> int:
+    ) -> None:
         """Append a crossing vehicle on ``junction``'s lane ``lane`` at arc length ``s``."""
         js = self.geometry.junctions
         if not 0 <= junction < len(js):
@@ -245,11 +258,30 @@ class Traffic:
             sign * jn.uy,
             jn.theta if sign > 0 else jn.theta - math.pi,
             1.0 if s + length / 2 > jn.s_stop[lane] else 0.0,
+            jn.s_stop[lane],
         )
         self.cross = np.concatenate([self.cross, col], axis=1)
         self.cross_j = np.append(self.cross_j, junction)
         self.cross_lane = np.append(self.cross_lane, lane)
-        return self.n_cross - 1
+        self._cross_dirty = True
+
+    def _keep_cross(self, keep: np.ndarray) -> None:
+        self.cross = self.cross[:, keep]
+        self.cross_j = self.cross_j[keep]
+        self.cross_lane = self.cross_lane[keep]
+        self._cross_dirty = True
+
+    def _sort_cross(self) -> None:
+        """Order crossing vehicles by (junction, lane, s): the leader of i is then i + 1 (no overtaking)."""
+        lane_id = self.cross_j * self.n_lanes + self.cross_lane
+        order = (lane_id * _K + self.cross[CS]).argsort(kind="stable")
+        self.cross = self.cross[:, order]
+        self.cross_j = self.cross_j[order]
+        self.cross_lane = self.cross_lane[order]
+        lane_id = lane_id[order]
+        self._cross_lead = np.minimum(np.arange(1, lane_id.size + 1), max(lane_id.size - 1, 0))
+        self._cross_lead_ok = np.append(lane_id[1:] == lane_id[:-1], False)
+        self._cross_dirty = False
 
     def clear(self) -> None:
         """Remove every vehicle (scripted scenes)."""
@@ -258,6 +290,7 @@ class Traffic:
         self.cross = np.zeros((N_CROSS_FIELDS, 0))
         self.cross_j = np.zeros(0, dtype=np.int64)
         self.cross_lane = np.zeros(0, dtype=np.int64)
+        self._cross_dirty = True
         self._obstacles = (np.zeros(0, dtype=np.int64), np.zeros(0))
 
     def remove_main(self, index: int) -> None:
@@ -355,22 +388,22 @@ class Traffic:
             key[order],
         )
 
-    def _lane_now(self, onc: np.ndarray) -> np.ndarray:
+    def _lane_now(self) -> np.ndarray:
         """Lane each main-road vehicle occupies now (from its y), within its direction's lanes."""
         n = self.geometry.lanes
         m = self.main
-        k_now = np.floor(np.where(onc, m[Y], -m[Y]) * (1.0 / self.geometry.lane_width)).astype(np.int64)
+        k_now = np.floor(m[Y] * m[DIR] * (-1.0 / self.geometry.lane_width)).astype(np.int64)
         np.minimum(np.maximum(k_now, 0, out=k_now), n - 1, out=k_now)
-        return k_now + np.where(onc, n, 0)
+        k_now += (m[DIR] < 0.0) * n
+        return k_now
 
     def _step_main(self, ego: tuple[float, float, float, float, float]) -> None:
         m = self.main
         dt = self.dt
         n = self.geometry.lanes
         lane_t = self.lane
-        onc = lane_t >= n
-        lane_now = self._lane_now(onc)
-        direction = np.where(onc, -1.0, 1.0)
+        lane_now = self._lane_now()
+        direction = m[DIR]
         s = m[X] * direction
         changing = lane_now != lane_t
         e_lane, e_s, e_v, e_len, e_vdes, n_real, order, sk = self._entries(ego, lane_now, s, changing)
@@ -386,17 +419,22 @@ class Traffic:
 
         lead, ok, _ = leader(lane_now, s)
         gap = e_s[lead] - s - 0.5 * (e_len[lead] + length)
-        acc = idm_acceleration(v, v_des, gap, e_v[lead], ok)
+        inter = idm_interaction(v, gap, e_v[lead])
+        inter *= ok
         if _any(changing):
+            # while changing lane: the leaders of both lanes count (the smaller acceleration)
             lead_t, ok_t, _ = leader(lane_t, s)
             gap_t = e_s[lead_t] - s - 0.5 * (e_len[lead_t] + length)
-            acc_t = idm_acceleration(v, v_des, gap_t, e_v[lead_t], ok_t)
-            acc = np.where(changing, np.minimum(acc, acc_t), acc)
+            inter_t = idm_interaction(v, gap_t, e_v[lead_t])
+            inter_t *= ok_t & changing
+            np.maximum(inter, inter_t, out=inter)
             # abort a lane change that would end overlapping the target lane's leader
             abort = changing & ok_t & (gap_t < 0.0)
             if _any(abort):
                 self.lane[abort] = lane_now[abort]
 
+        acc = idm_free(v, v_des)
+        acc -= inter
         # MOBIL, once per LANE_CHANGE_DELAY per vehicle
         m[TIMER] += dt
         if self.steps % MOBIL_CHECK_STEPS == 0:
@@ -484,10 +522,7 @@ class Traffic:
                 self._fill_crossing(j)
             elif not inside and self.active[j]:
                 self.active[j] = False
-                keep = self.cross_j != j
-                self.cross = self.cross[:, keep]
-                self.cross_j = self.cross_j[keep]
-                self.cross_lane = self.cross_lane[keep]
+                self._keep_cross(self.cross_j != j)
 
     def _fill_crossing(self, j: int) -> None:
         jn = self.geometry.junctions[j]
@@ -524,15 +559,11 @@ class Traffic:
             return True
         if not self.n_main:
             return False
-        onc = self.lane >= self.geometry.lanes
-        half = m[LEN] * 0.5
-        x, v = m[X], m[V]
-        front = np.where(onc, x - half, x + half)
-        rear = np.where(onc, x + half, x - half)
-        inside = np.where(onc, (front <= hi) & (rear >= lo), (front >= lo) & (rear <= hi))
-        reach = v * t_gap
-        coming = np.where(onc, (front > hi) & (front - hi < reach), (front < lo) & (lo - front < reach))
-        return bool(_any(inside | coming))
+        # p: distance of the area's centre ahead of each vehicle along its travel direction;
+        # blocking while not fully past (p > -reach0) and no more than v t_gap away (p < v t_gap + reach0)
+        reach0 = m[LEN] * 0.5 + 0.5 * (hi - lo)
+        p = (0.5 * (lo + hi) - m[X]) * m[DIR]
+        return bool(_any((p > -reach0) & (p < m[V] * t_gap + reach0)))
 
     def _step_crossing(self, ego: tuple[float, float, float, float, float]) -> None:
         dt = self.dt
@@ -543,35 +574,38 @@ class Traffic:
             return
         for j in np.flatnonzero(self.active):
             self.permission[j] = not self._main_blocks_junction(self.geometry.junctions[j], ego)
+        if self._cross_dirty:
+            self._sort_cross()
         c = self.cross
         if c.shape[1]:
-            cj, cl = self.cross_j, self.cross_lane
+            cj = self.cross_j
             s, v, v_des, length = c[CS], c[CV], c[CVDES], c[CLEN]
-            lane_id = cj * self.n_lanes + cl
-            key = lane_id * _K + s
-            order = key.argsort(kind="stable")
-            sk = key[order]
-            idx = sk.searchsorted(key, side="right")
-            n_c = s.size
-            lead = order[np.minimum(idx, n_c - 1)]
-            ok = (idx < n_c) & (lane_id[lead] == lane_id)
+            lead = self._cross_lead
             gap = s[lead] - s - 0.5 * (length[lead] + length)
-            acc = idm_acceleration(v, v_des, gap, v[lead], ok)
-            stop = self._j_stop[cj, cl]
+            inter = idm_interaction(v, gap, v[lead])
+            inter *= self._cross_lead_ok
+            stop = c[CSTOP]
+            front = s + 0.5 * length
+            permitted = self.permission[cj]
             # a vehicle near its stop line that has the gap commits: it will not stop any more,
             # and main-road traffic yields to it from now on (obstacles below)
-            go = (c[CCOMMIT] == 0.0) & self.permission[cj] & (s + 0.5 * length >= stop - COMMIT_DISTANCE)
-            c[CCOMMIT] = np.where(go, 1.0, c[CCOMMIT])
-            waiting = (c[CCOMMIT] == 0.0) & ~self.permission[cj]
-            if _any(waiting):
-                gap_stop = stop + DISTANCE_WANTED - s - 0.5 * length
-                a_stop = idm_acceleration(v, v_des, gap_stop, np.zeros(n_c), np.ones(n_c, dtype=bool))
-                acc = np.where(waiting, np.minimum(acc, a_stop), acc)
+            uncommitted = c[CCOMMIT] == 0.0
+            go = uncommitted & permitted & (front >= stop - COMMIT_DISTANCE)
+            if _any(go):
+                c[CCOMMIT, go] = 1.0
+                uncommitted &= ~go
+            waiting = uncommitted & ~permitted
+            if _any(waiting):  # the stop line is a standing leader (front stops at the line)
+                inter_stop = idm_interaction(v, stop + DISTANCE_WANTED - front, 0.0)
+                inter_stop *= waiting
+                np.maximum(inter, inter_stop, out=inter)
+            acc = idm_free(v, v_des)
+            acc -= inter
             np.minimum(np.maximum(acc, -ACC_MAX, out=acc), ACC_MAX, out=acc)
             v_new = np.maximum(v + acc * dt, 0.0)
             c[CV] = v_new
             c[CS] += v_new * dt
-            c[CCOMMIT] = np.where(c[CS] + 0.5 * length > stop + 1.0, 1.0, c[CCOMMIT])  # overran the line
+            c[CCOMMIT, c[CS] + 0.5 * length > stop + 1.0] = 1.0  # overran the line
         self._obstacles = self._crossing_obstacles()
         if self.streaming and self.steps % self.spawn_interval == 0:
             self._stream_crossing()
@@ -627,10 +661,7 @@ class Traffic:
                 self.next_arrival[j, c_lane] += self._headway(self.cross_flow[j, c_lane])
         gone = self.cross[CS] - 0.5 * self.cross[CLEN] > r
         if _any(gone):
-            keep = ~gone
-            self.cross = self.cross[:, keep]
-            self.cross_j = self.cross_j[keep]
-            self.cross_lane = self.cross_lane[keep]
+            self._keep_cross(~gone)
 
     # ------------------------------------------------------------------ streaming window
     def _stream(self, ego_x: float) -> None:
@@ -645,7 +676,7 @@ class Traffic:
         new_lane: list[int] = []
         ego_lane = self.geometry.ego_lane_of(self._ego_y) if self._ego_in_lanes else -1
         lane_arr = self.lane
-        lane_now = self._lane_now(lane_arr >= self.geometry.lanes)
+        lane_now = self._lane_now()
         for lane in range(self.n_lanes):
             flow = self.flow[lane]
             if flow <= 0:
@@ -694,6 +725,7 @@ class Traffic:
             cols[[X, Y, V, VDES, LEN, WID, OFF]] = arr
             lanes = np.array(new_lane, dtype=np.int64)
             cols[Y] = self.lane_y[lanes] + cols[OFF]
+            cols[DIR] = self.lane_dir[lanes]
             cols[TIMER] = self.rng.uniform(0.0, LANE_CHANGE_DELAY, size=len(new))
             self.main = np.concatenate([self.main, cols], axis=1)
             self.lane = np.concatenate([self.lane, lanes])
@@ -710,36 +742,31 @@ class Traffic:
 
     # ------------------------------------------------------------------ views
     def vehicles(self, mask_x: tuple[float, float] | None = None) -> tuple[np.ndarray, ...]:
-        """(x, y, heading, speed, length, width) of all traffic (optionally with x in a range)."""
+        """(x, y, heading, speed, length, width) of all traffic (optionally with x in a range).
+
+        Main-road vehicles come first (``n_main`` of them without a mask), then crossing ones.
+        """
         m = self.main
-        n = self.geometry.lanes
         if mask_x is not None:
-            sel = (m[X] > mask_x[0]) & (m[X] < mask_x[1])
-            mm = m[:, sel]
-            onc = self.lane[sel] >= n
+            x = m[X]
+            mm = m[:, (x > mask_x[0]) & (x < mask_x[1])]
         else:
             mm = m
-            onc = self.lane >= n
-        heading = np.arctan2(mm[VY], np.where(onc, -mm[V], mm[V]))
-        xs, ys, hs, vs, ls, ws = mm[X], mm[Y], heading, np.hypot(mm[V], mm[VY]), mm[LEN], mm[WID]
+        out = mm[_VIEW_ROWS]
+        v_along = mm[V] * mm[DIR]
+        out[2] = np.arctan2(mm[VY], v_along)
+        out[3] = np.hypot(mm[V], mm[VY])
         c = self.cross
         if c.shape[1]:
             cx = c[CBX] + c[CS] * c[CDX]
-            cy = c[CBY] + c[CS] * c[CDY]
             if mask_x is not None:
-                sel = (cx > mask_x[0]) & (cx < mask_x[1])
-                if _any(sel):
-                    xs = np.concatenate([xs, cx[sel]])
-                    ys = np.concatenate([ys, cy[sel]])
-                    hs = np.concatenate([hs, c[CHEAD, sel]])
-                    vs = np.concatenate([vs, c[CV, sel]])
-                    ls = np.concatenate([ls, c[CLEN, sel]])
-                    ws = np.concatenate([ws, c[CWID, sel]])
-            else:
-                xs = np.concatenate([xs, cx])
-                ys = np.concatenate([ys, cy])
-                hs = np.concatenate([hs, c[CHEAD]])
-                vs = np.concatenate([vs, c[CV]])
-                ls = np.concatenate([ls, c[CLEN]])
-                ws = np.concatenate([ws, c[CWID]])
-        return xs, ys, hs, vs, ls, ws
+                csel = (cx > mask_x[0]) & (cx < mask_x[1])
+                if not _any(csel):
+                    return tuple(out)
+                c = c[:, csel]
+                cx = cx[csel]
+            cv = c[_CROSS_VIEW_ROWS]
+            cv[0] = cx
+            cv[1] = c[CBY] + c[CS] * c[CDY]
+            out = np.concatenate([out, cv], axis=1)
+        return tuple(out)
