@@ -4,7 +4,8 @@ A checkpoint taken at ``T`` environment steps is a group of files in one folder:
 
     ckpt_000000001000.zip                  the model (SB3 ``model.save``: weights, optimiser states,
                                            num_timesteps, entropy coefficient, ...)
-    ckpt_000000001000_replay_buffer.pkl    the replay buffer (SB3 ``save_replay_buffer``)
+    ckpt_000000001000_replay_buffer.pkl    the replay buffer (pickled without its unused rows while
+                                           it is not full, see ``_CompactReplayBuffer``)
     ckpt_000000001000_vecnormalize.pkl     VecNormalize statistics, only when the env has them
     ckpt_000000001000.json                 the manifest: timesteps, algorithm, and for every file its
                                            name, size and sha256
@@ -26,9 +27,11 @@ continue, so a run killed with SIGKILL loses at most one checkpoint interval.
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 import os
+import pickle
 import re
 import time
 import warnings
@@ -36,7 +39,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
@@ -128,6 +133,78 @@ def list_checkpoints(directory: str | os.PathLike) -> list[tuple[int, Path]]:
     return sorted(found)
 
 
+class _CompactReplayBuffer:
+    """A replay buffer pickled without its unused rows.
+
+    SB3 preallocates every per-transition array at ``buffer_size`` rows (1e6 x 93 floats, twice,
+    for multilane-v0), and pickling the buffer writes all of them even when a few thousand rows
+    are filled. Until the buffer is full, this keeps only rows ``[:pos]`` of every array whose
+    first axis is ``buffer_size`` (observations, actions, rewards, costs, event types, ...; dicts
+    of such arrays too) and records the full shapes, so that :func:`_expand_buffer` rebuilds the
+    buffer exactly (unused rows are zeros, as after allocation).
+    """
+
+    def __init__(self, buffer: ReplayBuffer):
+        self.shapes: dict[str, Any] = {}
+        self.buffer = copy.copy(buffer)
+        if buffer.full:
+            return
+        rows, used = buffer.buffer_size, buffer.pos
+        for name, value in vars(buffer).items():
+            if isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == rows:
+                self.shapes[name] = (value.shape, value.dtype)
+                setattr(self.buffer, name, value[:used])
+            elif isinstance(value, dict) and value and all(
+                isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == rows for v in value.values()
+            ):
+                self.shapes[name] = {key: (v.shape, v.dtype) for key, v in value.items()}
+                setattr(self.buffer, name, {key: v[:used] for key, v in value.items()})
+
+
+def _expand(part: np.ndarray, shape: tuple[int, ...], dtype: Any) -> np.ndarray:
+    full = np.zeros(shape, dtype=dtype)
+    full[: len(part)] = part
+    return full
+
+
+def _expand_buffer(stored: Any) -> ReplayBuffer:
+    if not isinstance(stored, _CompactReplayBuffer):
+        return stored
+    buffer = stored.buffer
+    for name, spec in stored.shapes.items():
+        part = getattr(buffer, name)
+        if isinstance(spec, dict):
+            setattr(buffer, name, {key: _expand(part[key], *spec[key]) for key in spec})
+        else:
+            setattr(buffer, name, _expand(part, *spec))
+    return buffer
+
+
+def _save_replay_buffer(model: OffPolicyAlgorithm, path: Path) -> None:
+    from stable_baselines3.her.her_replay_buffer import HerReplayBuffer
+
+    if isinstance(model.replay_buffer, HerReplayBuffer):  # keeps its env out of the pickle its own way
+        model.save_replay_buffer(path)
+        return
+    with open(path, "wb") as handle:
+        pickle.dump(_CompactReplayBuffer(model.replay_buffer), handle, protocol=pickle.HIGHEST_PROTOCOL)
+
+
+def _load_replay_buffer(model: OffPolicyAlgorithm, path: Path) -> None:
+    from stable_baselines3.her.her_replay_buffer import HerReplayBuffer
+
+    with open(path, "rb") as handle:
+        stored = pickle.load(handle)
+    buffer = _expand_buffer(stored)
+    if isinstance(buffer, HerReplayBuffer):
+        model.load_replay_buffer(path, truncate_last_traj=True)
+        return
+    if not isinstance(buffer, ReplayBuffer):
+        raise CheckpointError(f"{path} does not hold a replay buffer but a {type(buffer).__name__}")
+    buffer.device = model.device
+    model.replay_buffer = buffer
+
+
 def save_checkpoint(
     model: BaseAlgorithm,
     directory: str | os.PathLike,
@@ -163,7 +240,7 @@ def save_checkpoint(
         if save_replay_buffer and isinstance(model, OffPolicyAlgorithm) and model.replay_buffer is not None:
             final = directory / f"{stem}_replay_buffer.pkl"
             tmp = _tmp_path(final)
-            model.save_replay_buffer(tmp)
+            _save_replay_buffer(model, tmp)
             records["replay_buffer"] = _commit(tmp, final)
 
         vec_normalize = model.get_vec_normalize_env()
@@ -328,7 +405,7 @@ def load_checkpoint(
             f"checkpoint {info.manifest_path} records {info.timesteps} steps but its model has {model.num_timesteps}"
         )
     if load_replay_buffer and isinstance(model, OffPolicyAlgorithm) and "replay_buffer" in info.files:
-        model.load_replay_buffer(info.files["replay_buffer"])
+        _load_replay_buffer(model, info.files["replay_buffer"])
     return model
 
 

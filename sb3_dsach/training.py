@@ -202,10 +202,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m sb3_dsach train",
         description="Train DSACH / DSAC / SAC with atomic checkpoints (model + replay buffer) and --resume.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    parser.add_argument("--algo", default="dsach", choices=sorted(ALGORITHMS), help="algorithm")
-    parser.add_argument("--env", default="multilane-v0", help="gymnasium env id (multilane-v0 is registered by sb3_dsach)")
+    parser.add_argument("--algo", default="dsach", choices=sorted(ALGORITHMS), help="algorithm (default: %(default)s)")
+    parser.add_argument("--env", default="multilane-v0", help="gymnasium env id (default: %(default)s, registered by sb3_dsach)")
     parser.add_argument(
         "--conf-file",
         default=None,
@@ -221,20 +220,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="override hyper-parameters, e.g. learning_starts:1000 batch_size:64",
     )
     parser.add_argument("--timesteps", type=int, default=None, help="total env steps (default: n_timesteps of the config)")
-    parser.add_argument("--seed", type=int, default=0, help="random seed (env and networks)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed of env and networks (default: %(default)s)")
     parser.add_argument("--log-dir", default=None, help="run folder (default: runs/<algo>_<env>_seed<seed>)")
     parser.add_argument(
         "--checkpoint-freq",
         type=int,
         default=50_000,
-        help="env steps between atomic checkpoints of model + replay buffer (0: none)",
+        help="env steps between atomic checkpoints of model + replay buffer, 0: none (default: %(default)s)",
     )
-    parser.add_argument("--keep-checkpoints", type=int, default=2, help="checkpoints kept on disk")
-    parser.add_argument(
-        "--no-replay-buffer-checkpoint",
-        action="store_true",
-        help="checkpoint the model only (smaller files; a resume then starts with an empty buffer)",
-    )
+    parser.add_argument("--keep-checkpoints", type=int, default=2, help="checkpoints kept on disk (default: %(default)s)")
     parser.add_argument(
         "--resume",
         action="store_true",
@@ -245,11 +239,11 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=0,
         help="evaluate every N env steps (0: never): multilane-v0 uses sb3_dsach.callbacks.ScenarioEvalCallback "
-        "(eval_curve.csv), other envs SB3's EvalCallback (evaluations.npz)",
+        "(eval_curve.csv), other envs SB3's EvalCallback (evaluations.npz) (default: %(default)s)",
     )
-    parser.add_argument("--eval-episodes", type=int, default=5, help="episodes (scenarios) per evaluation")
-    parser.add_argument("--vec-env", default="dummy", choices=["dummy", "subproc"], help="VecEnv type for n_envs > 1")
-    parser.add_argument("--device", default="auto", help="torch device")
+    parser.add_argument("--eval-episodes", type=int, default=5, help="episodes (scenarios) per evaluation (default: %(default)s)")
+    parser.add_argument("--vec-env", default="dummy", choices=["dummy", "subproc"], help="VecEnv type for n_envs > 1 (default: %(default)s)")
+    parser.add_argument("--device", default="auto", help="torch device (default: %(default)s)")
     parser.add_argument("--num-threads", type=int, default=-1, help="torch CPU threads (-1: torch's default)")
     parser.add_argument("--no-tensorboard", action="store_true", help="do not write TensorBoard events")
     parser.add_argument("--progress-bar", action="store_true", help="show a progress bar (tqdm + rich)")
@@ -406,7 +400,6 @@ def train(args: argparse.Namespace) -> Any:
                 save_freq=args.checkpoint_freq,
                 save_path=checkpoint_dir,
                 keep_last=args.keep_checkpoints,
-                save_replay_buffer=not args.no_replay_buffer_checkpoint,
                 extra={"env": args.env, "algo": args.algo, "seed": args.seed},
                 verbose=args.verbose,
             )

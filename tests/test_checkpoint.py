@@ -198,3 +198,39 @@ def test_dsach_checkpoint_restores_every_optimiser_and_costs(tmp_path):
             assert th.equal(old[key]["exp_avg_sq"], new[key]["exp_avg_sq"]), name
     for (name, tensor), (_, restored) in zip(model.policy.state_dict().items(), loaded.policy.state_dict().items()):
         assert th.equal(tensor, restored), name
+
+
+def _assert_same_buffer(a, b):
+    assert type(a) is type(b) and a.pos == b.pos and a.full == b.full and a.buffer_size == b.buffer_size
+    for name, value in vars(a).items():
+        if isinstance(value, np.ndarray):
+            other = getattr(b, name)
+            assert other.shape == value.shape and other.dtype == value.dtype, name
+            np.testing.assert_array_equal(other, value, err_msg=name)
+
+
+@pytest.mark.parametrize("buffer_size", [50, 100_000])
+def test_replay_buffer_round_trip_is_exact_and_compact(tmp_path, buffer_size):
+    import gymnasium as gym
+
+    from sb3_dsach import DSACH
+    from sb3_dsach.config_wrappers import PendulumCostWrapper
+    from sb3_dsach.prioritized import HierarchicalPrioritizedReplayBuffer
+
+    env = PendulumCostWrapper(gym.make("Pendulum-v1"))
+    model = DSACH("MlpPolicy", env, learning_starts=20, buffer_size=buffer_size, batch_size=8, seed=1, device="cpu",
+                  policy_kwargs={"net_arch": [8]}, replay_buffer_class=HierarchicalPrioritizedReplayBuffer,
+                  replay_buffer_kwargs={"default_event": "normal"})
+    model.learn(70)
+    info = save_checkpoint(model, tmp_path)
+    loaded = load_checkpoint(info, DSACH, device="cpu")
+    _assert_same_buffer(model.replay_buffer, loaded.replay_buffer)
+    for old, new in zip(model.replay_buffer.trees, loaded.replay_buffer.trees):
+        np.testing.assert_array_equal(old.tree, new.tree)
+    size = info.files["replay_buffer"].stat().st_size
+    if buffer_size == 50:
+        assert model.replay_buffer.full
+    else:  # 70 of 100k rows used: the file holds those rows (+ the priority trees), not 100k of each
+        rows_bytes = sum(v.nbytes for v in vars(model.replay_buffer).values() if isinstance(v, np.ndarray))
+        tree_bytes = sum(t.tree.nbytes for t in model.replay_buffer.trees)
+        assert size < tree_bytes + rows_bytes / 100
