@@ -97,7 +97,8 @@ def update_docs(results: dict, path: Path) -> None:
         "`benchmarks/env_speed.py` (random actions, single process, resets included; "
         "yardstick: `highway-v0`, ContinuousAction, simulation = policy frequency = 10 Hz, "
         "`vehicles_count` = the mean traffic count of the multilane-v0 scene, measured in the same run).",
-        f"Machine: {results['machine']}; command: `{results['command']}`.",
+        f"Machine: {results['machine']}, 1-min load average {results['load_average_start']:.1f} at the start and "
+        f"{results['load_average_end']:.1f} at the end (other jobs share the cores); command: `{results['command']}`.",
         "",
         "Wall-clock steps/s depend on the load of the shared machine; the CPU-time columns "
         "(`time.process_time`) are the steadier measure.",
@@ -148,6 +149,7 @@ def main() -> None:
     results: dict = {
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
         "command": "python benchmarks/env_speed.py" + (" --update-docs" if args.update_docs else ""),
+        "load_average_start": os.getloadavg()[0],
         "scenes": {},
     }
     for name, cfg in SCENES.items():
@@ -179,6 +181,7 @@ def main() -> None:
         / results["scenes"]["route_500m"]["multilane"]["cpu_steps_per_s"]
     )
     print(f"12 km / 500 m steps/s ratio (CPU time): {results['route_length_ratio']:.2f}")
+    results["load_average_end"] = os.getloadavg()[0]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(results, indent=2))
     if args.update_docs:
