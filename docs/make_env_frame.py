@@ -24,7 +24,9 @@ def lane_keeping(env) -> np.ndarray:
 
 
 def main() -> None:
-    env = gym.make("multilane-v0", render_mode="rgb_array", config={"reference_redraw_rate": 0.0, "junctions": 1})
+    env = gym.make(
+        "multilane-v0", render_mode="rgb_array", config={"reference_redraw_rate": 0.0, "junctions": 1}
+    )
     env.reset(seed=11)
     u = env.unwrapped
     for _ in range(400):
@@ -36,8 +38,10 @@ def main() -> None:
             env.reset()
     u.set_action_preferences({"left": 41.3, "keep": 57.9, "right": 50.2})
     Image.fromarray(env.render()).save(OUT)
-    print(f"saved {OUT} (ego at x = {u.state[0]:.1f} m, junction at {junction.x:.1f} m, "
-          f"{np.degrees(junction.theta):.0f} deg, {u.n_vehicles} vehicles)")
+    print(
+        f"saved {OUT} (ego at x = {u.state[0]:.1f} m, junction at {junction.x:.1f} m, "
+        f"{np.degrees(junction.theta):.0f} deg, {u.n_vehicles} vehicles)"
+    )
 
 
 if __name__ == "__main__":

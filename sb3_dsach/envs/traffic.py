@@ -70,29 +70,41 @@ def idm_free(v: np.ndarray, v_des: np.ndarray) -> np.ndarray:
     return COMFORT_ACC_MAX - COMFORT_ACC_MAX * r
 
 
-def idm_interaction(v: np.ndarray, gap: np.ndarray, v_lead: np.ndarray | float) -> np.ndarray:
-    """IDM interaction term ``a_max (s* / gap)^2``, ``s* = s0 + max(0, v T + v (v - v_lead) / (2 sqrt(a b)))``."""
-    s_star = v * (TIME_WANTED + (v - v_lead) * (1.0 / _SQRT_AB))
-    np.maximum(s_star, 0.0, out=s_star)
-    s_star += DISTANCE_WANTED
-    s_star /= np.maximum(gap, 0.01)
-    s_star *= s_star
-    s_star *= COMFORT_ACC_MAX
-    return s_star
+def idm_interaction(
+    v: np.ndarray, distance: np.ndarray, v_lead: np.ndarray | float, half_lengths: np.ndarray | float
+) -> np.ndarray:
+    """IDM interaction term ``a_max (d* / d)^2`` as in highway-env's ``IDMVehicle``.
+
+    ``d`` is the centre-to-centre distance to the leader, ``half_lengths`` = (L + L_lead) / 2
+    and ``d* = s0 + half_lengths + max(0, v T + v (v - v_lead) / (2 sqrt(a b)))``; for 5 m
+    cars the jam distance s0 + 5 m is highway-env's ``DISTANCE_WANTED = 5 + LENGTH``.
+    """
+    d_star = v * (TIME_WANTED + (v - v_lead) * (1.0 / _SQRT_AB))
+    np.maximum(d_star, 0.0, out=d_star)
+    d_star += DISTANCE_WANTED
+    d_star += half_lengths
+    d_star /= np.maximum(distance, 0.01)
+    d_star *= d_star
+    d_star *= COMFORT_ACC_MAX
+    return d_star
 
 
 def idm_acceleration(
-    v: np.ndarray, v_des: np.ndarray, gap: np.ndarray, v_lead: np.ndarray | float, has_lead: np.ndarray | bool
+    v: np.ndarray,
+    v_des: np.ndarray,
+    distance: np.ndarray,
+    v_lead: np.ndarray | float,
+    has_lead: np.ndarray | bool,
+    half_lengths: np.ndarray | float,
 ) -> np.ndarray:
-    """IDM acceleration (highway-env parameters) with bumper-to-bumper ``gap`` to the leader.
+    """IDM acceleration with highway-env's ``IDMVehicle`` parameters and formula.
 
-    ``a = a_max (1 - (v / v_des)^4) - a_max (s* / gap)^2`` with
-    ``s* = s0 + max(0, v T + v (v - v_lead) / (2 sqrt(a b)))``; the interaction term only
-    where ``has_lead``. Not clipped (callers clip to +-ACC_MAX). Several leaders (current
-    and target lane, a stop line): subtract the largest interaction term, which equals
-    the minimum of the accelerations.
+    ``a = a_max (1 - (v / v_des)^4) - a_max (d* / d)^2`` (see :func:`idm_interaction`), the
+    interaction term only where ``has_lead``. Not clipped (callers clip to +-ACC_MAX).
+    Several leaders (current and target lane, a stop line): subtract the largest
+    interaction term, which equals the minimum of the accelerations.
     """
-    return idm_free(v, v_des) - idm_interaction(v, gap, v_lead) * has_lead
+    return idm_free(v, v_des) - idm_interaction(v, distance, v_lead, half_lengths) * has_lead
 
 
 class Traffic:
@@ -400,7 +412,6 @@ class Traffic:
     def _step_main(self, ego: tuple[float, float, float, float, float]) -> None:
         m = self.main
         dt = self.dt
-        n = self.geometry.lanes
         lane_t = self.lane
         lane_now = self._lane_now()
         direction = m[DIR]
@@ -418,18 +429,18 @@ class Traffic:
             return lead, ok, idx
 
         lead, ok, _ = leader(lane_now, s)
-        gap = e_s[lead] - s - 0.5 * (e_len[lead] + length)
-        inter = idm_interaction(v, gap, e_v[lead])
+        inter = idm_interaction(v, e_s[lead] - s, e_v[lead], 0.5 * (e_len[lead] + length))
         inter *= ok
         if _any(changing):
             # while changing lane: the leaders of both lanes count (the smaller acceleration)
             lead_t, ok_t, _ = leader(lane_t, s)
-            gap_t = e_s[lead_t] - s - 0.5 * (e_len[lead_t] + length)
-            inter_t = idm_interaction(v, gap_t, e_v[lead_t])
+            hl_t = 0.5 * (e_len[lead_t] + length)
+            d_t = e_s[lead_t] - s
+            inter_t = idm_interaction(v, d_t, e_v[lead_t], hl_t)
             inter_t *= ok_t & changing
             np.maximum(inter, inter_t, out=inter)
             # abort a lane change that would end overlapping the target lane's leader
-            abort = changing & ok_t & (gap_t < 0.0)
+            abort = changing & ok_t & (d_t < hl_t)
             if _any(abort):
                 self.lane[abort] = lane_now[abort]
 
@@ -496,14 +507,16 @@ class Traffic:
             fol = order[np.maximum(fol_pos, 0)]
             fol_ok = (fol_pos >= 0) & (e_lane[fol] == cand_c) & (fol < n_real)
             # safety: the new follower must not brake harder than the limit
-            gap_f = s_i - e_s[fol] - 0.5 * (len_i + e_len[fol])
-            a_fol = idm_acceleration(e_v[fol], e_vdes[fol], gap_f, v_i, np.ones(idx.size, dtype=bool))
+            hl_f = 0.5 * (len_i + e_len[fol])
+            d_f = s_i - e_s[fol]
+            a_fol = idm_acceleration(e_v[fol], e_vdes[fol], d_f, v_i, True, hl_f)
             safe = ~fol_ok | (a_fol >= -LANE_CHANGE_MAX_BRAKING_IMPOSED)
             # no overlap with the new leader
-            gap_p = e_s[pre] - s_i - 0.5 * (len_i + e_len[pre])
-            safe &= ~pre_ok | (gap_p > 0.0)
-            safe &= ~fol_ok | (gap_f > 0.0)
-            a_new = idm_acceleration(v_i, vdes_i, gap_p, e_v[pre], pre_ok)
+            hl_p = 0.5 * (len_i + e_len[pre])
+            d_p = e_s[pre] - s_i
+            safe &= ~pre_ok | (d_p > hl_p)
+            safe &= ~fol_ok | (d_f > hl_f)
+            a_new = idm_acceleration(v_i, vdes_i, d_p, e_v[pre], pre_ok, hl_p)
             gain = a_new - a_cur
             take = valid & safe & (gain >= LANE_CHANGE_MIN_ACC_GAIN) & (gain > best_gain)
             best_gain = np.where(take, gain, best_gain)
@@ -581,8 +594,7 @@ class Traffic:
             cj = self.cross_j
             s, v, v_des, length = c[CS], c[CV], c[CVDES], c[CLEN]
             lead = self._cross_lead
-            gap = s[lead] - s - 0.5 * (length[lead] + length)
-            inter = idm_interaction(v, gap, v[lead])
+            inter = idm_interaction(v, s[lead] - s, v[lead], 0.5 * (length[lead] + length))
             inter *= self._cross_lead_ok
             stop = c[CSTOP]
             front = s + 0.5 * length
@@ -596,7 +608,8 @@ class Traffic:
                 uncommitted &= ~go
             waiting = uncommitted & ~permitted
             if _any(waiting):  # the stop line is a standing leader (front stops at the line)
-                inter_stop = idm_interaction(v, stop + DISTANCE_WANTED - front, 0.0)
+                # equilibrium d = d*(v=0) = s0 + L/2 puts the front bumper on the line
+                inter_stop = idm_interaction(v, stop + DISTANCE_WANTED - s, 0.0, 0.5 * length)
                 inter_stop *= waiting
                 np.maximum(inter, inter_stop, out=inter)
             acc = idm_free(v, v_des)
