@@ -42,6 +42,7 @@ def test_record_video_writes_mp4(tmp_path):
 
     env = gym.make("multilane-v0", render_mode="rgb_array", config={"duration": 2.0})
     env = RecordVideo(env, video_folder=str(tmp_path), episode_trigger=lambda k: True, disable_logger=True)
+    assert env.metadata["render_fps"] == 10  # one frame per 0.1 s step: real time
     env.reset(seed=0)
     done = False
     while not done:

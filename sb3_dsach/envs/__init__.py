@@ -10,7 +10,15 @@ from __future__ import annotations
 ENV_ID = "multilane-v0"
 ENTRY_POINT = "sb3_dsach.envs.multilane:MultiLaneEnv"
 
-__all__ = ["ENTRY_POINT", "ENV_ID", "register_envs"]
+__all__ = ["ENTRY_POINT", "ENV_ID", "MultiLaneEnv", "register_envs"]
+
+
+def __getattr__(name: str):
+    if name == "MultiLaneEnv":  # imported on first use: it pulls in highway-env and pygame
+        from sb3_dsach.envs.multilane import MultiLaneEnv
+
+        return MultiLaneEnv
+    raise AttributeError(f"module 'sb3_dsach.envs' has no attribute {name!r}")
 
 
 def register_envs() -> None:

@@ -81,6 +81,10 @@ class MultiLaneEnv(AbstractEnv):
         super().configure(config)
         validate_config(self.config)
 
+    def update_metadata(self, video_real_time_ratio: float = 1.0) -> None:
+        """Frames per second of rendered videos: one frame per step, real time by default."""
+        self.metadata["render_fps"] = video_real_time_ratio * self.config["policy_frequency"]
+
     def define_spaces(self) -> None:
         """Fixed spaces: the observation/action types of highway-env are not used."""
         self.observation_type = None
