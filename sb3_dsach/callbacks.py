@@ -42,7 +42,7 @@ CURVE_FIELDS = (
     "wall_time",
 )
 
-__all__ = ["CURVE_FIELDS", "ScenarioEvalCallback"]
+__all__ = ["CURVE_FIELDS", "ScenarioEvalCallback", "StopTrainingOnWallClock"]
 
 
 class ScenarioEvalCallback(BaseCallback):
@@ -166,3 +166,32 @@ class ScenarioEvalCallback(BaseCallback):
         self.best_score = max(self.best_score, score)
         self.last_metrics = metrics
         return metrics
+
+
+class StopTrainingOnWallClock(BaseCallback):
+    """Stop ``learn()`` once ``max_seconds`` of wall-clock time have passed since training started.
+
+    Used by the demo so that its budget holds on a slow or shared machine: training then
+    ends early with fewer steps (``model.num_timesteps`` says how many).
+    """
+
+    def __init__(self, max_seconds: float, verbose: int = 0) -> None:
+        super().__init__(verbose)
+        if not max_seconds > 0:
+            raise ValueError(f"max_seconds must be > 0, got {max_seconds!r}")
+        self.max_seconds = float(max_seconds)
+        self.stopped_early = False
+        self._start = 0.0
+
+    def _on_training_start(self) -> None:
+        self._start = time.time()
+
+    def _on_step(self) -> bool:
+        if time.time() - self._start < self.max_seconds:
+            return True
+        self.stopped_early = True
+        if self.verbose >= 1:
+            print(
+                f"[wall clock] stopping training after {self.max_seconds:.0f} s at {self.num_timesteps} steps"
+            )
+        return False

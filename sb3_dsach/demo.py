@@ -24,28 +24,31 @@ from collections.abc import Sequence
 from typing import Any
 
 #: default training budget in environment steps (see docs/workflow.md for the timing)
-DEFAULT_TIMESTEPS = 30_000
+DEFAULT_TIMESTEPS = 100_000
+#: wall-clock cap on the training part (the whole demo then stays under 15 minutes)
+DEFAULT_MAX_TRAIN_MINUTES = 11.0
 
-__all__ = ["DEFAULT_TIMESTEPS", "demo_hyperparameters", "main", "run_demo"]
+__all__ = ["DEFAULT_MAX_TRAIN_MINUTES", "DEFAULT_TIMESTEPS", "demo_hyperparameters", "main", "run_demo"]
 
 
 def demo_hyperparameters(timesteps: int) -> dict[str, Any]:
     """DSACH arguments of the demo: the paper's values except the update ratio and warm-up.
 
     The paper takes one gradient step per 20 env steps over 2e5 iterations (4e6 env
-    steps); a short CPU budget gets further with one gradient step per 2 env steps,
-    a replay buffer that holds the whole run and a warm-up of 2 % of it.
+    steps, 2e5 gradient steps); the demo takes one per 10 env steps, so that its
+    budget gets 10_000 gradient steps, with a replay buffer that holds the whole run
+    and a warm-up of 5 % of it (paper: 1e4 transitions).
     """
     return {
         "learning_rate": 1e-4,  # critics (paper)
         "actor_learning_rate": 3e-4,  # paper
         "alpha_learning_rate": 3e-4,  # paper
         "buffer_size": max(int(timesteps), 1_000),
-        "learning_starts": max(min(int(0.02 * timesteps), 2_000), 100),
+        "learning_starts": max(min(int(0.05 * timesteps), 10_000), 100),
         "batch_size": 256,  # paper
         "gamma": 0.99,  # paper
         "tau": 0.005,  # paper
-        "train_freq": 2,  # paper: 20 (see docstring)
+        "train_freq": 10,  # env steps per gradient step (paper: 20)
         "gradient_steps": 1,
         "policy_delay": 2,  # paper
         "harmonic_rho": 0.9,  # paper
@@ -63,14 +66,52 @@ def run_demo(
     video_max_steps: int | None = 600,
     device: str = "auto",
     progress: bool = True,
+    max_train_minutes: float | None = DEFAULT_MAX_TRAIN_MINUTES,
+    threads: int = 1,
 ) -> dict[str, Any]:
-    """Train, evaluate, plot and record; returns the paths written and the metrics."""
+    """Train, evaluate, plot and record; returns the paths written and the metrics.
+
+    ``threads``: torch CPU threads (1 is fastest for these small networks and robust when
+    other processes share the cores: oversubscribed OpenMP threads slow training ~10x).
+    ``max_train_minutes``: stop training earlier than ``timesteps`` if this wall-clock time is used up.
+    """
+    import torch
+
+    if int(timesteps) != timesteps or timesteps < 1:
+        raise ValueError(f"timesteps must be an integer >= 1, got {timesteps!r}")
+    if seed >= 10_000_000:
+        raise ValueError(f"training seed {seed} must be below 10_000_000 (the held-out scenario seeds)")
+    previous_threads = torch.get_num_threads()
+    torch.set_num_threads(int(threads))
+    try:
+        return _train_evaluate_plot_record(
+            out, timesteps, seed, eval_episodes, eval_freq, curve_episodes, video_max_steps, device, progress,
+            max_train_minutes,
+        )  # fmt: skip
+    finally:
+        torch.set_num_threads(previous_threads)
+
+
+def _train_evaluate_plot_record(
+    out: str,
+    timesteps: int,
+    seed: int,
+    eval_episodes: int,
+    eval_freq: int | None,
+    curve_episodes: int,
+    video_max_steps: int | None,
+    device: str,
+    progress: bool,
+    max_train_minutes: float | None,
+) -> dict[str, Any]:
     import gymnasium as gym
+    from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.monitor import Monitor
 
     from sb3_dsach import DSACH
-    from sb3_dsach.callbacks import ScenarioEvalCallback
+    from sb3_dsach.callbacks import ScenarioEvalCallback, StopTrainingOnWallClock
     from sb3_dsach.evaluation import (
+        HELD_OUT_SEED_BASE,
         evaluate_policy_scenarios,
         evaluation_config,
         format_metrics,
@@ -79,13 +120,9 @@ def run_demo(
     from sb3_dsach.plots import plot_statistics, plot_training_curves
     from sb3_dsach.video import record_videos
 
-    if int(timesteps) != timesteps or timesteps < 1:
-        raise ValueError(f"timesteps must be an integer >= 1, got {timesteps!r}")
-    if seed >= 10_000_000:
-        raise ValueError(f"training seed {seed} must be below 10_000_000 (the held-out scenario seeds)")
     paths = {name: os.path.join(out, name) for name in ("train", "eval", "figures", "video")}
-    for path in paths.values():
-        os.makedirs(path, exist_ok=True)
+    for name in ("train", "eval", "figures"):  # video/: RecordVideo makes it (and warns if it exists)
+        os.makedirs(paths[name], exist_ok=True)
     timings: dict[str, float] = {}
 
     start = time.time()
@@ -105,8 +142,15 @@ def run_demo(
         log_dir=paths["train"],
         verbose=1,
     )
+    callbacks = [callback]
+    limit = None
+    if max_train_minutes is not None:
+        limit = StopTrainingOnWallClock(60.0 * max_train_minutes, verbose=1)
+        callbacks.append(limit)
     print(f"[demo] training DSACH on multilane-v0 for {timesteps} env steps (logs: {paths['train']})")
-    model.learn(int(timesteps), callback=callback, progress_bar=progress, tb_log_name="dsach")
+    model.learn(int(timesteps), callback=CallbackList(callbacks), progress_bar=progress, tb_log_name="dsach")
+    if limit is not None and limit.stopped_early:
+        callback.evaluate()  # the curve's last point at the step where training stopped
     model_path = os.path.join(out, "model.zip")
     model.save(model_path)
     env.close()
@@ -117,9 +161,15 @@ def run_demo(
     result = evaluate_policy_scenarios(
         model, n_episodes=eval_episodes, env_config=evaluation_config(), progress=progress
     )
-    files = write_results(
-        result, paths["eval"], {"model": model_path, "algo": "dsach", "timesteps": int(timesteps)}
-    )
+    extra = {
+        "model": model_path,
+        "algo": "dsach",
+        "timesteps_trained": int(model.num_timesteps),
+        "seeds": [HELD_OUT_SEED_BASE, HELD_OUT_SEED_BASE + eval_episodes - 1],
+        "reference_selection": True,
+        "env_config": evaluation_config(),
+    }
+    files = write_results(result, paths["eval"], extra)
     print(format_metrics(result.metrics))
     timings["evaluate_s"] = time.time() - start
 
@@ -139,6 +189,9 @@ def run_demo(
         "figures": figures,
         "videos": video["videos"],
         "frames": video["frames"],
+        "timesteps_trained": int(model.num_timesteps),
+        "gradient_steps": int(model._n_updates),
+        "stopped_by_wall_clock": bool(limit is not None and limit.stopped_early),
         "timings_s": {k: round(v, 1) for k, v in timings.items()},
         "metrics_summary": {k: v for k, v in result.metrics.items() if k != "per_episode"},
     }
@@ -162,6 +215,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--eval-episodes", type=int, default=10, help="held-out scenarios for the final evaluation"
     )
     parser.add_argument("--eval-freq", type=int, default=None, help="steps between training-time evaluations")
+    parser.add_argument(
+        "--max-train-minutes",
+        type=float,
+        default=DEFAULT_MAX_TRAIN_MINUTES,
+        help=f"stop training after this wall-clock time (default {DEFAULT_MAX_TRAIN_MINUTES}; 0: no limit)",
+    )
+    parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
     parser.add_argument("--device", default="auto")
     parser.add_argument("--no-progress", action="store_true")
     return parser
@@ -179,7 +239,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         device=args.device,
         progress=not args.no_progress,
     )
-    print("\n[demo] done in " + ", ".join(f"{k} {v:.0f} s" for k, v in summary["timings_s"].items()))
+    print(
+        f"\n[demo] trained {summary['timesteps_trained']} env steps ({summary['gradient_steps']} gradient steps"
+        + (", stopped by the wall-clock limit)" if summary["stopped_by_wall_clock"] else ")")
+    )
+    print("[demo] done in " + ", ".join(f"{k} {v:.0f} s" for k, v in summary["timings_s"].items()))
     print(f"  model          {summary['model']}")
     print(
         f"  training curve {summary['eval_curve']}  (TensorBoard: tensorboard --logdir {os.path.join(args.out, 'train')})"
