@@ -6,19 +6,22 @@ highway-env objects. Neighbours are found per lane with one ``argsort`` of
 a small constant, independent of the route length (traffic exists only in a window
 around the ego, refilled at its edges).
 
-Main road: each vehicle follows IDM (highway-env ``IDMVehicle`` parameters) behind its
-leader in its current lane and, while changing lane, also in its target lane (the
-smaller acceleration wins, as in highway-env). Lane changes follow MOBIL (politeness 0,
-``LANE_CHANGE_MIN_ACC_GAIN`` 0.2 m/s^2, ``LANE_CHANGE_MAX_BRAKING_IMPOSED`` 2 m/s^2,
-decided once per ``LANE_CHANGE_DELAY`` = 1 s per vehicle); the lateral motion is a
-first-order approach to the target lane centre plus the vehicle's offset, with a
-bounded lateral speed. The ego is a leader / follower like any vehicle.
+Main road: each vehicle follows IDM (highway-env ``IDMVehicle`` parameters and formula)
+behind its leader in its current lane and, while changing lane, also in its target lane
+(the smaller acceleration wins, as in highway-env); a vehicle changing lane occupies both
+lanes for its neighbours and aborts when it would overlap its new leader. Lane changes
+follow MOBIL (politeness 0, ``LANE_CHANGE_MIN_ACC_GAIN`` 0.2 m/s^2,
+``LANE_CHANGE_MAX_BRAKING_IMPOSED`` 2 m/s^2, decided once per ``LANE_CHANGE_DELAY`` = 1 s
+per vehicle, evaluated every ``MOBIL_CHECK_STEPS``); the lateral motion is a first-order
+approach to the target lane centre plus the vehicle's offset, with a lateral speed
+bounded by ``lane_change_speed`` and by 0.25 v. The ego is a leader / follower like any
+vehicle.
 
-Crossing roads: vehicles follow IDM along their lane, stop with their front at the stop
-line until no main-road vehicle (ego included) is inside the conflict area or would reach
-it within ``crossing_gap_time``; once past the stop line they are committed, and main-road
-traffic treats them as obstacles at the lane's conflict entry until they have passed
-that lane.
+Crossing roads: vehicles follow IDM along their lane and stop with their front at the
+stop line while a main-road vehicle (ego included) is inside the conflict area or would
+reach it within ``crossing_gap_time``. A vehicle within ``COMMIT_DISTANCE`` of its line
+that has the gap (or that overran the line) is committed: it goes, and main-road traffic
+treats it as an obstacle at each lane's conflict entry until it has passed that lane.
 
 Spawning keeps the flow: in every lane the gap between a window edge and the nearest
 vehicle never exceeds the next spacing ``v h`` of the headway process
@@ -37,7 +40,7 @@ from sb3_dsach.envs.road import RoadGeometry
 
 _any = np.logical_or.reduce  # faster than ndarray.any() on small arrays
 
-# highway-env IDMVehicle defaults (DISTANCE_WANTED = 5 m + LENGTH: a 5 m bumper gap here)
+# highway-env IDMVehicle defaults (its DISTANCE_WANTED = 5 m + LENGTH: jam distance 5 m + half lengths here)
 ACC_MAX = 6.0
 COMFORT_ACC_MAX = 3.0
 COMFORT_ACC_MIN = -5.0
