@@ -154,8 +154,12 @@ class _CompactReplayBuffer:
             if isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == rows:
                 self.shapes[name] = (value.shape, value.dtype)
                 setattr(self.buffer, name, value[:used])
-            elif isinstance(value, dict) and value and all(
-                isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == rows for v in value.values()
+            elif (
+                isinstance(value, dict)
+                and value
+                and all(
+                    isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == rows for v in value.values()
+                )
             ):
                 self.shapes[name] = {key: (v.shape, v.dtype) for key, v in value.items()}
                 setattr(self.buffer, name, {key: v[:used] for key, v in value.items()})
@@ -310,7 +314,9 @@ def verify_checkpoint(manifest_path: str | os.PathLike, check_hash: bool = True)
     try:
         manifest = json.loads(manifest_path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise CheckpointError(f"checkpoint manifest {manifest_path} is unreadable or corrupt: {error}") from error
+        raise CheckpointError(
+            f"checkpoint manifest {manifest_path} is unreadable or corrupt: {error}"
+        ) from error
     if not isinstance(manifest, dict) or manifest.get("version") != MANIFEST_VERSION:
         raise CheckpointError(
             f"checkpoint manifest {manifest_path} has an unknown format "
@@ -324,7 +330,9 @@ def verify_checkpoint(manifest_path: str | os.PathLike, check_hash: bool = True)
     for role, record in records.items():
         path = manifest_path.parent / record["name"]
         if not path.is_file():
-            raise CheckpointError(f"checkpoint file {path} ({role}) listed in {manifest_path.name} is missing")
+            raise CheckpointError(
+                f"checkpoint file {path} ({role}) listed in {manifest_path.name} is missing"
+            )
         size = path.stat().st_size
         if size != record["size"]:
             raise CheckpointError(
@@ -468,7 +476,9 @@ class AtomicCheckpointCallback(BaseCallback):
     def save_now(self) -> CheckpointInfo:
         """Write a checkpoint at the current step count."""
         start = time.perf_counter()
-        self.last_checkpoint = save_checkpoint(self.model, self.save_path, self.keep_last, self.save_replay_buffer, self.extra)
+        self.last_checkpoint = save_checkpoint(
+            self.model, self.save_path, self.keep_last, self.save_replay_buffer, self.extra
+        )
         if self.verbose >= 1:
             print(
                 f"[checkpoint] {self.num_timesteps} steps -> {self.last_checkpoint.manifest_path} "

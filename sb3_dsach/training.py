@@ -107,7 +107,9 @@ def _eval_zoo_expression(text: str, key: str) -> Any:
     from torch import nn
 
     try:
-        return eval(text, {"__builtins__": {}}, {"dict": dict, "nn": nn, "th": th, "list": list, "tuple": tuple})
+        return eval(
+            text, {"__builtins__": {}}, {"dict": dict, "nn": nn, "th": th, "list": list, "tuple": tuple}
+        )
     except Exception as error:
         raise ValueError(f"cannot evaluate {key}: {text!r}: {error}") from error
 
@@ -193,7 +195,9 @@ def prepare_hyperparams(hyperparams: dict[str, Any], n_actions: int | None = Non
         classes = {"normal": NormalActionNoise, "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}
         if noise_type.strip() not in classes:
             raise ValueError(f"unknown noise_type {noise_type!r}; expected one of {sorted(classes)}")
-        params["action_noise"] = classes[noise_type.strip()](np.zeros(n_actions), noise_std * np.ones(n_actions))
+        params["action_noise"] = classes[noise_type.strip()](
+            np.zeros(n_actions), noise_std * np.ones(n_actions)
+        )
     return TrainingSetup(n_timesteps, n_envs, env_wrapper, env_kwargs, params)
 
 
@@ -203,8 +207,14 @@ def build_parser() -> argparse.ArgumentParser:
         prog="python -m sb3_dsach train",
         description="Train DSACH / DSAC / SAC with atomic checkpoints (model + replay buffer) and --resume.",
     )
-    parser.add_argument("--algo", default="dsach", choices=sorted(ALGORITHMS), help="algorithm (default: %(default)s)")
-    parser.add_argument("--env", default="multilane-v0", help="gymnasium env id (default: %(default)s, registered by sb3_dsach)")
+    parser.add_argument(
+        "--algo", default="dsach", choices=sorted(ALGORITHMS), help="algorithm (default: %(default)s)"
+    )
+    parser.add_argument(
+        "--env",
+        default="multilane-v0",
+        help="gymnasium env id (default: %(default)s, registered by sb3_dsach)",
+    )
     parser.add_argument(
         "--conf-file",
         default=None,
@@ -219,8 +229,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KEY:VALUE",
         help="override hyper-parameters, e.g. learning_starts:1000 batch_size:64",
     )
-    parser.add_argument("--timesteps", type=int, default=None, help="total env steps (default: n_timesteps of the config)")
-    parser.add_argument("--seed", type=int, default=0, help="random seed of env and networks (default: %(default)s)")
+    parser.add_argument(
+        "--timesteps", type=int, default=None, help="total env steps (default: n_timesteps of the config)"
+    )
+    parser.add_argument(
+        "--seed", type=int, default=0, help="random seed of env and networks (default: %(default)s)"
+    )
     parser.add_argument("--log-dir", default=None, help="run folder (default: runs/<algo>_<env>_seed<seed>)")
     parser.add_argument(
         "--checkpoint-freq",
@@ -228,7 +242,9 @@ def build_parser() -> argparse.ArgumentParser:
         default=50_000,
         help="env steps between atomic checkpoints of model + replay buffer, 0: none (default: %(default)s)",
     )
-    parser.add_argument("--keep-checkpoints", type=int, default=2, help="checkpoints kept on disk (default: %(default)s)")
+    parser.add_argument(
+        "--keep-checkpoints", type=int, default=2, help="checkpoints kept on disk (default: %(default)s)"
+    )
     parser.add_argument(
         "--resume",
         action="store_true",
@@ -241,8 +257,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="evaluate every N env steps (0: never): multilane-v0 uses sb3_dsach.callbacks.ScenarioEvalCallback "
         "(eval_curve.csv), other envs SB3's EvalCallback (evaluations.npz) (default: %(default)s)",
     )
-    parser.add_argument("--eval-episodes", type=int, default=5, help="episodes (scenarios) per evaluation (default: %(default)s)")
-    parser.add_argument("--vec-env", default="dummy", choices=["dummy", "subproc"], help="VecEnv type for n_envs > 1 (default: %(default)s)")
+    parser.add_argument(
+        "--eval-episodes",
+        type=int,
+        default=5,
+        help="episodes (scenarios) per evaluation (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--vec-env",
+        default="dummy",
+        choices=["dummy", "subproc"],
+        help="VecEnv type for n_envs > 1 (default: %(default)s)",
+    )
     parser.add_argument("--device", default="auto", help="torch device (default: %(default)s)")
     parser.add_argument("--num-threads", type=int, default=-1, help="torch CPU threads (-1: torch's default)")
     parser.add_argument("--no-tensorboard", action="store_true", help="do not write TensorBoard events")
@@ -251,7 +277,9 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _make_vec_env(env_id: str, setup: TrainingSetup, seed: int, monitor_dir: str | None, vec_env: str, append: bool):
+def _make_vec_env(
+    env_id: str, setup: TrainingSetup, seed: int, monitor_dir: str | None, vec_env: str, append: bool
+):
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -273,7 +301,12 @@ def _make_vec_env(env_id: str, setup: TrainingSetup, seed: int, monitor_dir: str
 
 
 def _make_logger(log_dir: Path, start_step: int, verbose: int, tensorboard: bool):
-    from stable_baselines3.common.logger import CSVOutputFormat, HumanOutputFormat, Logger, TensorBoardOutputFormat
+    from stable_baselines3.common.logger import (
+        CSVOutputFormat,
+        HumanOutputFormat,
+        Logger,
+        TensorBoardOutputFormat,
+    )
 
     name = "progress.csv" if start_step == 0 else f"progress_from_{start_step}.csv"
     formats: list[Any] = [CSVOutputFormat(str(log_dir / name))]
@@ -290,7 +323,9 @@ def _eval_callback(args: argparse.Namespace, setup: TrainingSetup, log_dir: Path
         try:
             from sb3_dsach.callbacks import ScenarioEvalCallback
         except ImportError as error:
-            print(f"[train] sb3_dsach.callbacks.ScenarioEvalCallback unavailable ({error}); using SB3's EvalCallback")
+            print(
+                f"[train] sb3_dsach.callbacks.ScenarioEvalCallback unavailable ({error}); using SB3's EvalCallback"
+            )
         else:
             print(f"[train] scenario evaluation every {args.eval_freq} steps -> {log_dir / 'eval_curve.csv'}")
             return ScenarioEvalCallback(
@@ -317,9 +352,9 @@ def _eval_callback(args: argparse.Namespace, setup: TrainingSetup, log_dir: Path
 
 def train(args: argparse.Namespace) -> Any:
     """Run (or resume) one training run as described by parsed command-line ``args``; return the model."""
-    import sb3_dsach  # noqa: F401  (registers multilane-v0)
     from stable_baselines3.common.callbacks import CallbackList
 
+    import sb3_dsach  # noqa: F401  (registers multilane-v0)
     from sb3_dsach.checkpoint import (
         AtomicCheckpointCallback,
         CheckpointError,
@@ -379,18 +414,28 @@ def train(args: argparse.Namespace) -> Any:
     start_step = info.timesteps if info is not None else 0
 
     if info is None:
-        record = {"args": vars(args), "conf_file": str(conf_file) if conf_file else None, "hyperparams": hyperparams}
+        record = {
+            "args": vars(args),
+            "conf_file": str(conf_file) if conf_file else None,
+            "hyperparams": hyperparams,
+        }
         (log_dir / "config.yml").write_text(_dump_yaml(record))
 
-    env = _make_vec_env(args.env, setup, args.seed + start_step, str(log_dir), args.vec_env, append=info is not None)
+    env = _make_vec_env(
+        args.env, setup, args.seed + start_step, str(log_dir), args.vec_env, append=info is not None
+    )
     tensorboard = not args.no_tensorboard and _has_tensorboard()
     if info is not None:
         model = load_checkpoint(info, algo_class, env=env, device=args.device, verbose=args.verbose)
         model.set_random_seed(args.seed + model.num_timesteps)
-        print(f"[train] resumed from {info.manifest_path}: {model.num_timesteps} steps, "
-              f"replay buffer {_buffer_size(model)} transitions")
+        print(
+            f"[train] resumed from {info.manifest_path}: {model.num_timesteps} steps, "
+            f"replay buffer {_buffer_size(model)} transitions"
+        )
     else:
-        model = algo_class(env=env, seed=args.seed, verbose=args.verbose, device=args.device, **setup.algo_kwargs)
+        model = algo_class(
+            env=env, seed=args.seed, verbose=args.verbose, device=args.device, **setup.algo_kwargs
+        )
     model.set_logger(_make_logger(log_dir, start_step, args.verbose, tensorboard))
 
     callbacks = []

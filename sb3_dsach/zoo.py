@@ -68,12 +68,16 @@ def _algorithm_classes() -> dict[str, type]:
 def _inference_loader(algo_class: type) -> type:
     """A subclass whose ``load`` defaults to a 1-transition replay buffer; loads return ``algo_class``."""
 
-    def load(cls: type, path: Any, env: Any = None, device: Any = "auto", custom_objects: Any = None, **kwargs: Any):
+    def load(
+        cls: type, path: Any, env: Any = None, device: Any = "auto", custom_objects: Any = None, **kwargs: Any
+    ):
         for key, value in INFERENCE_LOAD_KWARGS.items():
             kwargs.setdefault(key, value)
         return algo_class.load(path, env=env, device=device, custom_objects=custom_objects, **kwargs)
 
-    return type(algo_class.__name__, (algo_class,), {"load": classmethod(load), "__module__": algo_class.__module__})
+    return type(
+        algo_class.__name__, (algo_class,), {"load": classmethod(load), "__module__": algo_class.__module__}
+    )
 
 
 def register_algorithms(inference: bool = False) -> dict[str, type]:
@@ -164,7 +168,9 @@ def ensure_study(storage: str, study_name: str, attempts: int = 20) -> None:
     last_error: Exception | None = None
     for attempt in range(attempts):
         try:
-            optuna.create_study(storage=storage, study_name=study_name, direction="maximize", load_if_exists=True)
+            optuna.create_study(
+                storage=storage, study_name=study_name, direction="maximize", load_if_exists=True
+            )
             return
         except (SQLAlchemyError, optuna.exceptions.DuplicatedStudyError) as error:
             last_error = error
@@ -195,7 +201,9 @@ def _make_experiment_manager(base: type, extra: argparse.Namespace) -> type:
     """rl-zoo3's ExperimentManager plus atomic checkpoints and resume."""
 
     class ExperimentManager(base):  # type: ignore[misc, valid-type]
-        def __init__(self, args: argparse.Namespace, algo: str, env_id: str, log_folder: str, *a: Any, **kw: Any):
+        def __init__(
+            self, args: argparse.Namespace, algo: str, env_id: str, log_folder: str, *a: Any, **kw: Any
+        ):
             super().__init__(args, algo, env_id, log_folder, *a, **kw)
             self.checkpoint_freq = extra.checkpoint_freq
             self.keep_checkpoints = extra.keep_checkpoints
@@ -212,7 +220,9 @@ def _make_experiment_manager(base: type, extra: argparse.Namespace) -> type:
                     raise CheckpointError(f"--resume: no checkpoint in {run_dir / CHECKPOINT_DIRNAME}")
                 # rl-zoo3 takes the "continue training" branch, which we route to the checkpoint.
                 self.continue_training = True
-                print(f"Resuming {run_dir} from {self.resume_info.manifest_path} ({self.resume_info.timesteps} steps)")
+                print(
+                    f"Resuming {run_dir} from {self.resume_info.manifest_path} ({self.resume_info.timesteps} steps)"
+                )
 
         def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False):
             if self.resume_info is not None:

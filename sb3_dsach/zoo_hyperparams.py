@@ -66,7 +66,9 @@ def _suggest_dsac(trial: optuna.Trial) -> dict[str, Any]:
     }
 
 
-def sample_dsac_params(trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
+def sample_dsac_params(
+    trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict
+) -> dict[str, Any]:
     """Sampler for DSAC (DSAC-T) hyper-parameters."""
     return convert_dsac_params(_suggest_dsac(trial))
 
@@ -76,7 +78,9 @@ def convert_dsach_params(sampled_params: dict[str, Any]) -> dict[str, Any]:
     return convert_dsac_params(sampled_params)
 
 
-def sample_dsach_params(trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
+def sample_dsach_params(
+    trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict
+) -> dict[str, Any]:
     """Sampler for DSACH: the DSAC space plus the harmonic constant rho and the cost weight lambda."""
     raw = _suggest_dsac(trial)
     raw["harmonic_rho"] = trial.suggest_float("harmonic_rho", 0.0, 0.95)  # paper 0.9; rho in [0, 1)

@@ -80,7 +80,9 @@ def test_load_restores_counter_buffer_and_optimisers(trained):
     loaded = load_checkpoint(info, SAC, env=model.get_env(), device="cpu")
     assert loaded.num_timesteps == 120
     assert loaded.replay_buffer.size() == model.replay_buffer.size() == 120
-    np.testing.assert_array_equal(loaded.replay_buffer.observations[:120], model.replay_buffer.observations[:120])
+    np.testing.assert_array_equal(
+        loaded.replay_buffer.observations[:120], model.replay_buffer.observations[:120]
+    )
     for original, restored in [
         (model.actor.optimizer, loaded.actor.optimizer),
         (model.critic.optimizer, loaded.critic.optimizer),
@@ -127,7 +129,9 @@ def test_corrupt_manifest_and_all_corrupt(trained, tmp_path):
     (directory / "ckpt_000000000080.zip").unlink()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        with pytest.raises(CheckpointError, match=r"no valid checkpoint .*ckpt_000000000080\.zip \(model\).* missing"):
+        with pytest.raises(
+            CheckpointError, match=r"no valid checkpoint .*ckpt_000000000080\.zip \(model\).* missing"
+        ):
             find_latest_checkpoint(directory, verbose=0)
 
 
@@ -169,7 +173,9 @@ def _optimizers(obj, prefix="", seen=None):
         seen.add(id(value))
         if isinstance(value, th.optim.Optimizer):
             found[prefix + name] = value
-        elif isinstance(value, th.nn.Module) or (hasattr(value, "__dict__") and type(value).__module__.startswith("sb3_dsach")):
+        elif isinstance(value, th.nn.Module) or (
+            hasattr(value, "__dict__") and type(value).__module__.startswith("sb3_dsach")
+        ):
             found.update(_optimizers(value, f"{prefix}{name}.", seen))
     return found
 
@@ -181,8 +187,16 @@ def test_dsach_checkpoint_restores_every_optimiser_and_costs(tmp_path):
     from sb3_dsach.config_wrappers import PendulumCostWrapper
 
     env = PendulumCostWrapper(gym.make("Pendulum-v1"))
-    model = DSACH("MlpPolicy", env, learning_starts=20, buffer_size=500, batch_size=16,
-                  policy_kwargs={"net_arch": [16]}, seed=0, device="cpu")
+    model = DSACH(
+        "MlpPolicy",
+        env,
+        learning_starts=20,
+        buffer_size=500,
+        batch_size=16,
+        policy_kwargs={"net_arch": [16]},
+        seed=0,
+        device="cpu",
+    )
     model.learn(80)
     info = save_checkpoint(model, tmp_path)
     loaded = load_checkpoint(find_latest_checkpoint(tmp_path), DSACH, env=model.get_env(), device="cpu")
@@ -196,7 +210,9 @@ def test_dsach_checkpoint_restores_every_optimiser_and_costs(tmp_path):
         assert old.keys() == new.keys() and len(old) > 0, name
         for key in old:
             assert th.equal(old[key]["exp_avg_sq"], new[key]["exp_avg_sq"]), name
-    for (name, tensor), (_, restored) in zip(model.policy.state_dict().items(), loaded.policy.state_dict().items()):
+    for (name, tensor), (_, restored) in zip(
+        model.policy.state_dict().items(), loaded.policy.state_dict().items()
+    ):
         assert th.equal(tensor, restored), name
 
 
@@ -218,9 +234,18 @@ def test_replay_buffer_round_trip_is_exact_and_compact(tmp_path, buffer_size):
     from sb3_dsach.prioritized import HierarchicalPrioritizedReplayBuffer
 
     env = PendulumCostWrapper(gym.make("Pendulum-v1"))
-    model = DSACH("MlpPolicy", env, learning_starts=20, buffer_size=buffer_size, batch_size=8, seed=1, device="cpu",
-                  policy_kwargs={"net_arch": [8]}, replay_buffer_class=HierarchicalPrioritizedReplayBuffer,
-                  replay_buffer_kwargs={"default_event": "normal"})
+    model = DSACH(
+        "MlpPolicy",
+        env,
+        learning_starts=20,
+        buffer_size=buffer_size,
+        batch_size=8,
+        seed=1,
+        device="cpu",
+        policy_kwargs={"net_arch": [8]},
+        replay_buffer_class=HierarchicalPrioritizedReplayBuffer,
+        replay_buffer_kwargs={"default_event": "normal"},
+    )
     model.learn(70)
     info = save_checkpoint(model, tmp_path)
     loaded = load_checkpoint(info, DSACH, device="cpu")

@@ -74,7 +74,11 @@ def _monitor_steps(log_dir: Path) -> int:
 def test_sigkill_then_resume_loses_at_most_one_interval(tmp_path):
     log_dir = tmp_path / "run"
     process = subprocess.Popen(
-        _train_cmd(log_dir, 100_000), cwd=tmp_path, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT
+        _train_cmd(log_dir, 100_000),
+        cwd=tmp_path,
+        env=_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
     )
     try:
         deadline = time.monotonic() + 90
@@ -102,7 +106,9 @@ def test_sigkill_then_resume_loses_at_most_one_interval(tmp_path):
         timeout=120,
     )
     assert result.returncode == 0, result.stdout + result.stderr
-    match = re.search(r"resumed from .*ckpt_(\d+)\.json: (\d+) steps, replay buffer (\d+) transitions", result.stdout)
+    match = re.search(
+        r"resumed from .*ckpt_(\d+)\.json: (\d+) steps, replay buffer (\d+) transitions", result.stdout
+    )
     assert match, result.stdout
     checkpoint_steps, resumed_steps, buffer_size = (int(g) for g in match.groups())
     assert checkpoint_steps == resumed_steps
@@ -149,8 +155,18 @@ def test_help_documents_the_options(capsys):
         build_parser().parse_args(["--help"])
     assert exit_info.value.code == 0
     text = capsys.readouterr().out
-    for option in ("--algo", "--env", "--conf-file", "--timesteps", "--seed", "--log-dir", "--checkpoint-freq",
-                   "--resume", "--eval-freq", "--keep-checkpoints"):
+    for option in (
+        "--algo",
+        "--env",
+        "--conf-file",
+        "--timesteps",
+        "--seed",
+        "--log-dir",
+        "--checkpoint-freq",
+        "--resume",
+        "--eval-freq",
+        "--keep-checkpoints",
+    ):
         assert option in text
 
 
@@ -161,7 +177,11 @@ def test_paper_config_maps_to_constructor_arguments():
     assert setup.n_timesteps == 4_000_000  # 2e5 iterations x 20 env steps
     kwargs = setup.algo_kwargs
     assert (kwargs["train_freq"], kwargs["gradient_steps"], kwargs["batch_size"]) == (20, 1, 256)
-    assert (kwargs["learning_rate"], kwargs["actor_learning_rate"], kwargs["alpha_learning_rate"]) == (1e-4, 3e-4, 3e-4)
+    assert (kwargs["learning_rate"], kwargs["actor_learning_rate"], kwargs["alpha_learning_rate"]) == (
+        1e-4,
+        3e-4,
+        3e-4,
+    )
     assert (kwargs["harmonic_rho"], kwargs["cost_weight"], kwargs["learning_starts"]) == (0.9, 1.0, 10_000)
     assert kwargs["policy_kwargs"] == {"net_arch": [256, 256, 256], "activation_fn": nn.GELU}
     assert setup.env_kwargs == {}  # rl-zoo3 does not pass env_kwargs to its eval env: defaults must do
@@ -194,9 +214,28 @@ def test_hyperparameter_handling_errors_and_schedules():
 
 def test_multilane_with_scenario_evaluation(tmp_path):
     log_dir = tmp_path / "run"
-    args = ["--algo", "dsach", "--timesteps", "200", "--log-dir", str(log_dir), "--checkpoint-freq", "100",
-            "--eval-freq", "100", "--eval-episodes", "1", "--device", "cpu", "--no-tensorboard", "--verbose", "0",
-            "-params", "learning_starts:100", "buffer_size:1000"]
+    args = [
+        "--algo",
+        "dsach",
+        "--timesteps",
+        "200",
+        "--log-dir",
+        str(log_dir),
+        "--checkpoint-freq",
+        "100",
+        "--eval-freq",
+        "100",
+        "--eval-episodes",
+        "1",
+        "--device",
+        "cpu",
+        "--no-tensorboard",
+        "--verbose",
+        "0",
+        "-params",
+        "learning_starts:100",
+        "buffer_size:1000",
+    ]
     assert main(args) == 0
     with open(log_dir / "eval_curve.csv") as handle:
         rows = list(csv.DictReader(handle))

@@ -28,7 +28,12 @@ TINY = [
 def _zoo(*args: str, cwd: Path, timeout: int = 120) -> subprocess.CompletedProcess:
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     result = subprocess.run(
-        [sys.executable, "-m", "sb3_dsach.zoo", *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout
+        [sys.executable, "-m", "sb3_dsach.zoo", *args],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
     )
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     return result
@@ -85,11 +90,11 @@ def test_register_patches_every_rl_zoo3_table():
 
 @pytest.mark.parametrize("algo", ["dsac", "dsach"])
 def test_sampler_and_converter_agree_and_build_a_model(algo):
-    from sb3_dsach.training import algorithm_class
-    from sb3_dsach.config_wrappers import PendulumCostWrapper
-    from sb3_dsach.zoo_hyperparams import HYPERPARAMS_CONVERTER, HYPERPARAMS_SAMPLER
-
     import gymnasium as gym
+
+    from sb3_dsach.config_wrappers import PendulumCostWrapper
+    from sb3_dsach.training import algorithm_class
+    from sb3_dsach.zoo_hyperparams import HYPERPARAMS_CONVERTER, HYPERPARAMS_SAMPLER
 
     study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=1))
     for _ in range(3):
@@ -118,7 +123,10 @@ def test_killed_train_resumes_then_enjoy_and_video(tmp_path):
     run = tmp_path / "logs" / "dsach" / "Pendulum-v1_1"
     process = subprocess.Popen(
         [sys.executable, "-m", "sb3_dsach.zoo", *_train_args("dsach", 100_000, "--checkpoint-freq", "100")],
-        cwd=tmp_path, env={**os.environ, "OMP_NUM_THREADS": "1"}, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        cwd=tmp_path,
+        env={**os.environ, "OMP_NUM_THREADS": "1"},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
     )
     try:
         deadline = time.monotonic() + 90
@@ -141,7 +149,8 @@ def test_killed_train_resumes_then_enjoy_and_video(tmp_path):
     match = re.search(r"ckpt_\d+\.json \((\d+) steps\)", resumed.stdout)
     assert match and last <= int(match.group(1)) <= last + 100, resumed.stdout[-2000:]
     assert not (tmp_path / "logs" / "dsach" / "Pendulum-v1_2").exists()  # same run folder
-    with open(run / "0.monitor.csv") as handle:  # appended to, not replaced: the episodes before the kill stay
+    # The monitor file was appended to, not replaced: the episodes before the kill stay.
+    with open(run / "0.monitor.csv") as handle:
         episode_steps = sum(int(line.split(",")[1]) for line in list(handle)[2:])
     assert episode_steps >= total - 20
 
@@ -150,28 +159,56 @@ def test_killed_train_resumes_then_enjoy_and_video(tmp_path):
     model = DSACH.load(run / "Pendulum-v1.zip", device="cpu", buffer_size=1)
     assert model.num_timesteps == total
 
-    enjoyed = _zoo("enjoy", "--algo", "dsach", "--env", "Pendulum-v1", "-f", "logs", "--no-render", "-n", "45",
-                   "--env-kwargs", "max_episode_steps:20", "--device", "cpu", cwd=tmp_path)
+    enjoyed = _zoo(
+        "enjoy",
+        "--algo",
+        "dsach",
+        "--env",
+        "Pendulum-v1",
+        "-f",
+        "logs",
+        "--no-render",
+        "-n",
+        "45",
+        "--env-kwargs",
+        "max_episode_steps:20",
+        "--device",
+        "cpu",
+        cwd=tmp_path,
+    )
     assert len(re.findall(r"Episode Reward: -?\d", enjoyed.stdout)) == 2
     assert "Mean episode length: 20.00" in enjoyed.stdout
 
-    _zoo("record_video", "--algo", "dsach", "--env", "Pendulum-v1", "-f", "logs", "-n", "30", "-o", "videos",
-         cwd=tmp_path)
+    _zoo(
+        "record_video",
+        "--algo",
+        "dsach",
+        "--env",
+        "Pendulum-v1",
+        "-f",
+        "logs",
+        "-n",
+        "30",
+        "-o",
+        "videos",
+        cwd=tmp_path,
+    )
     videos = list((tmp_path / "videos").glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 1000
 
 
 def test_enjoy_loader_does_not_allocate_the_replay_buffer(tmp_path):
+    import gymnasium as gym
     import rl_zoo3
 
     from sb3_dsach import DSACH
     from sb3_dsach.config_wrappers import PendulumCostWrapper
     from sb3_dsach.zoo import register_algorithms
 
-    import gymnasium as gym
-
     env = PendulumCostWrapper(gym.make("Pendulum-v1"))
-    DSACH("MlpPolicy", env, buffer_size=1_000_000, policy_kwargs={"net_arch": [8]}, device="cpu").save(tmp_path / "m")
+    DSACH("MlpPolicy", env, buffer_size=1_000_000, policy_kwargs={"net_arch": [8]}, device="cpu").save(
+        tmp_path / "m"
+    )
     try:
         register_algorithms(inference=True)
         loaded = rl_zoo3.ALGOS["dsach"].load(tmp_path / "m.zip", device="cpu")
@@ -190,12 +227,35 @@ def test_two_processes_share_one_optuna_study(tmp_path):
     for seed in (1, 2):
         args = _train_args("dsach", 100)
         args[args.index("--seed") + 1] = str(seed)
-        args += ["-optimize", "--n-trials", "1", "--storage", storage, "--study-name", "shared",
-                 "--n-evaluations", "1", "--eval-episodes", "1", "--n-startup-trials", "1", "--no-optim-plots",
-                 "--sampler", "random", "--pruner", "none"]
+        args += [
+            "-optimize",
+            "--n-trials",
+            "1",
+            "--storage",
+            storage,
+            "--study-name",
+            "shared",
+            "--n-evaluations",
+            "1",
+            "--eval-episodes",
+            "1",
+            "--n-startup-trials",
+            "1",
+            "--no-optim-plots",
+            "--sampler",
+            "random",
+            "--pruner",
+            "none",
+        ]
         workers.append(
-            subprocess.Popen([sys.executable, "-m", "sb3_dsach.zoo", *args], cwd=tmp_path, env=env,
-                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            subprocess.Popen(
+                [sys.executable, "-m", "sb3_dsach.zoo", *args],
+                cwd=tmp_path,
+                env=env,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                text=True,
+            )
         )
     outputs = [worker.communicate(timeout=180)[0] for worker in workers]
     for worker, output in zip(workers, outputs):
@@ -209,9 +269,30 @@ def test_two_processes_share_one_optuna_study(tmp_path):
 
 def test_multilane_paper_config_through_rl_zoo3(tmp_path):
     """The multilane-v0 entry as written (hierarchical prioritized replay, 256x3 GELU, train_freq 20)."""
-    args = ["train", "--algo", "dsach", "--env", "multilane-v0", "--conf-file", str(REPO / "zoo_configs" / "dsach.yml"),
-            "-n", "160", "-params", "learning_starts:100", "buffer_size:1000", "-f", "logs", "--seed", "0",
-            "--eval-freq", "-1", "--device", "cpu", "--verbose", "0"]
+    args = [
+        "train",
+        "--algo",
+        "dsach",
+        "--env",
+        "multilane-v0",
+        "--conf-file",
+        str(REPO / "zoo_configs" / "dsach.yml"),
+        "-n",
+        "160",
+        "-params",
+        "learning_starts:100",
+        "buffer_size:1000",
+        "-f",
+        "logs",
+        "--seed",
+        "0",
+        "--eval-freq",
+        "-1",
+        "--device",
+        "cpu",
+        "--verbose",
+        "0",
+    ]
     _zoo(*args, cwd=tmp_path)
     config = (tmp_path / "logs" / "dsach" / "multilane-v0_1" / "multilane-v0" / "config.yml").read_text()
     assert "sb3_dsach.prioritized.HierarchicalPrioritizedReplayBuffer" in config
@@ -219,9 +300,24 @@ def test_multilane_paper_config_through_rl_zoo3(tmp_path):
     from sb3_dsach import DSACH
     from sb3_dsach.prioritized import HierarchicalPrioritizedReplayBuffer
 
-    model = DSACH.load(tmp_path / "logs" / "dsach" / "multilane-v0_1" / "multilane-v0.zip", device="cpu", buffer_size=1)
+    model = DSACH.load(
+        tmp_path / "logs" / "dsach" / "multilane-v0_1" / "multilane-v0.zip", device="cpu", buffer_size=1
+    )
     assert model.num_timesteps == 160 and model.train_freq.frequency == 20
     assert model.replay_buffer_class is HierarchicalPrioritizedReplayBuffer
-    enjoyed = _zoo("enjoy", "--algo", "dsach", "--env", "multilane-v0", "-f", "logs", "--no-render", "-n", "30",
-                   "--device", "cpu", cwd=tmp_path)
+    enjoyed = _zoo(
+        "enjoy",
+        "--algo",
+        "dsach",
+        "--env",
+        "multilane-v0",
+        "-f",
+        "logs",
+        "--no-render",
+        "-n",
+        "30",
+        "--device",
+        "cpu",
+        cwd=tmp_path,
+    )
     assert "Loading logs/dsach/multilane-v0_1/multilane-v0.zip" in enjoyed.stdout
