@@ -141,3 +141,22 @@ def test_reference_selection_follows_the_critics_and_logs_preferences():
         model, n_episodes=1, env_config=config, reference_selection=False, progress=False
     )
     assert all(r["pref_keep"] is None for r in off.records)
+
+
+@pytest.mark.parametrize("algo", ["dsach", "dsac", "sac"])
+def test_saved_models_load_small_and_give_preference_values(tmp_path, algo):
+    from stable_baselines3 import SAC
+
+    from sb3_dsach import DSAC, DSACH
+    from sb3_dsach.evaluation import detect_algo, load_model
+
+    cls = {"dsach": DSACH, "dsac": DSAC, "sac": SAC}[algo]
+    model = cls("MlpPolicy", "multilane-v0", policy_kwargs={"net_arch": [16, 16]}, buffer_size=50_000, seed=0)
+    model.save(tmp_path / "model.zip")
+    assert detect_algo(tmp_path / "model.zip") == algo
+    loaded = load_model(tmp_path / "model")  # ".zip" is optional, the algorithm is detected
+    assert type(loaded) is cls and loaded.replay_buffer.buffer_size == 1
+    result = evaluate_policy_scenarios(loaded, n_episodes=1, max_steps=15, progress=False)
+    first = result.records[0]
+    values = [first[f"pref_{k}"] for k in ("left", "keep", "right")]
+    assert sum(v is not None for v in values) >= 2 and all(math.isfinite(v) for v in values if v is not None)
