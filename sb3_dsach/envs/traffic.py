@@ -141,6 +141,7 @@ class Traffic:
         self.crossing_enabled = bool(config["crossing_traffic"]) and len(geometry.junctions) > 0
         self.cross_length = float(config["crossing_road_length"])
         self.gap_time = float(config["crossing_gap_time"])
+        self.ego_half_width = 0.5 * float(config["ego_width"]) + 0.3
         j = len(geometry.junctions)
         self.cross_flow = rng.uniform(*config["crossing_flow_range"], size=(j, 2 * n)) * scale
         self.next_arrival = np.zeros((j, 2 * n))
@@ -375,12 +376,17 @@ class Traffic:
         parts_vdes = [m[VDES], m[VDES, ch]]
         n_real = lane_now.size + ch.size
         if -g.half_width <= ey <= 0.0:
-            parts_lane.append([g.ego_lane_of(ey)])
-            parts_s.append([ex])
-            parts_v.append([ev])
-            parts_len.append([elen])
-            parts_vdes.append([evdes])
-            n_real += 1
+            # the ego occupies every lane its footprint (plus a margin) overlaps
+            w, hw = g.lane_width, self.ego_half_width
+            k_lo = max(int(math.floor(-(ey + hw) / w)), 0)
+            k_hi = min(int(math.floor(-(ey - hw) / w)), g.lanes - 1)
+            k = k_hi - k_lo + 1
+            parts_lane.append(list(range(k_lo, k_hi + 1)))
+            parts_s.append([ex] * k)
+            parts_v.append([ev] * k)
+            parts_len.append([elen] * k)
+            parts_vdes.append([evdes] * k)
+            n_real += k
         if obs_s.size:
             zeros = np.zeros(obs_s.size)
             parts_lane.append(obs_lane)
@@ -436,14 +442,20 @@ class Traffic:
         inter *= ok
         if _any(changing):
             # while changing lane: the leaders of both lanes count (the smaller acceleration)
-            lead_t, ok_t, _ = leader(lane_t, s)
+            lead_t, ok_t, idx_t = leader(lane_t, s)
             hl_t = 0.5 * (e_len[lead_t] + length)
             d_t = e_s[lead_t] - s
             inter_t = idm_interaction(v, d_t, e_v[lead_t], hl_t)
             inter_t *= ok_t & changing
             np.maximum(inter, inter_t, out=inter)
-            # abort a lane change that would end overlapping the target lane's leader
-            abort = changing & ok_t & (d_t < hl_t)
+            # abort a lane change that would end overlapping a vehicle of the target lane
+            # (its leader, or its follower: the entry before its own copy at idx_t - 1)
+            fpos = idx_t - 2
+            fol_t = order[np.maximum(fpos, 0)]
+            fol_ok = (fpos >= 0) & (e_lane[fol_t] == lane_t) & (fol_t < n_real)
+            abort = changing & (
+                (ok_t & (d_t < hl_t)) | (fol_ok & (s - e_s[fol_t] < 0.5 * (e_len[fol_t] + length)))
+            )
             if _any(abort):
                 self.lane[abort] = lane_now[abort]
 
