@@ -160,14 +160,14 @@ def rollout_episode(
     episode: int = 0,
     selector: ReferenceSelector | None = None,
     max_steps: int | None = None,
-    on_step: Callable[[int], None] | None = None,
+    on_step: Callable[[dict[str, Any]], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Run one deterministic episode from ``env.reset(seed=seed)``; one record per step.
 
     :param selector: when given, chooses the reference every ``selector.period`` steps
         and its latest preference values are logged in ``pref_left/keep/right``.
     :param max_steps: stop after this many steps (the episode then counts as a time-out).
-    :param on_step: called with the step index after each step (progress bars).
+    :param on_step: called with each step's record right after the step (progress bars, frames).
     """
     act = _as_action_fn(agent)
     obs, info = env.reset(seed=int(seed))
@@ -215,7 +215,7 @@ def rollout_episode(
             }
         )
         if on_step is not None:
-            on_step(step)
+            on_step(records[-1])
         if terminated or truncated or hit_limit:
             return records
 
@@ -442,11 +442,18 @@ def evaluate_policy_scenarios(
                 ReferenceSelector(agent, selection_period, hysteresis, cost_weight) if selection else None
             )
             try:
+                done_km = 0.0
+
+                def show_distance(record: dict[str, Any]) -> None:
+                    if record["step"] % 500 == 0:  # long routes: show progress inside the episode
+                        bar.set_postfix(km=f"{done_km + record['x'] / 1000:.2f}")
+
                 for episode, seed in enumerate(seeds):
-                    records = rollout_episode(env, agent, seed, episode, selector, max_steps)
+                    records = rollout_episode(env, agent, seed, episode, selector, max_steps, show_distance)
                     per_episode.append(records)
+                    done_km += records[-1]["x"] / 1000.0
                     bar.update(1)
-                    bar.set_postfix(km=f"{sum(r[-1]['x'] for r in per_episode) / 1000:.2f}")
+                    bar.set_postfix(km=f"{done_km:.2f}")
             finally:
                 if own_env:
                     env.close()

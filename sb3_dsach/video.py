@@ -96,9 +96,9 @@ def record_videos(
     try:
         for episode, seed in enumerate(seeds):
 
-            def on_step(step: int, episode: int = episode) -> None:
-                if step == 1 or step % frame_every == 0:
-                    save_frame(episode, step)
+            def on_step(record: dict[str, Any], episode: int = episode) -> None:
+                if record["step"] == 1 or record["step"] % frame_every == 0:
+                    save_frame(episode, record["step"])
 
             records = rollout_episode(env, agent, seed, episode, selector, max_steps, on_step)
             if records[-1]["step"] % frame_every != 0:
