@@ -107,3 +107,41 @@ def test_streaming_density_follows_the_flow():
     # expected count = 6 lanes * 400 m * q / v (v ~ 12 m/s): about 33 and 67
     assert 20 < counts[600.0] < 50
     assert 1.6 < counts[1200.0] / counts[600.0] < 3.0  # (denser traffic is also a bit slower)
+
+
+def test_a_simple_lane_keeping_driver_mostly_arrives():
+    """The training scene is drivable: lane keeping plus IDM on the observed front car arrives."""
+    from sb3_dsach.envs.traffic import idm_acceleration
+
+    env = gym.make("multilane-v0", config={"reference_redraw_rate": 0.0}).unwrapped
+    outcomes = []
+    for seed in range(10):
+        obs, _ = env.reset(seed=seed)
+        while True:
+            _, y, phi, u, _, w = env.state
+            y_ref = env.geometry.lane_centre(env.ref_lane)
+            delta = -0.04 * (y - y_ref) - 0.6 * phi - 0.1 * w
+            sur = (obs / env.observation_scale)[29:].reshape(8, 8)
+            ahead = [(s[0], s[4], s[5]) for s in sur if s[7] > 0 and s[0] > 0 and abs(s[1]) < 1.8]
+            if ahead:
+                fx, fv, fl = min(ahead)
+                a = idm_acceleration(
+                    np.array([u]),
+                    np.array([env.v_ref]),
+                    np.array([fx]),
+                    np.array([fv]),
+                    True,
+                    0.5 * (4.8 + fl),
+                )[0]
+            else:
+                a = idm_acceleration(
+                    np.array([u]), np.array([env.v_ref]), np.array([1.0]), np.array([0.0]), False, 0.0
+                )[0]
+            action = np.array(
+                [np.clip((a - env.a_x) / 0.25, -1, 1), np.clip((delta - env.delta) / 0.0065, -1, 1)]
+            )
+            obs, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                outcomes.append(info["arrived"])
+                break
+    assert sum(outcomes) >= 8
