@@ -67,6 +67,7 @@ class CheckpointInfo:
     manifest_path: Path
     files: dict[str, Path]
     algorithm: str = ""
+    n_envs: int | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -258,6 +259,7 @@ def save_checkpoint(
             "version": MANIFEST_VERSION,
             "timesteps": timesteps,
             "algorithm": type(model).__name__,
+            "n_envs": int(model.n_envs),
             "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
             "files": records,
             "extra": extra or {},
@@ -280,6 +282,7 @@ def save_checkpoint(
         manifest_path=final,
         files={role: directory / rec["name"] for role, rec in records.items()},
         algorithm=type(model).__name__,
+        n_envs=int(model.n_envs),
         extra=extra or {},
     )
 
@@ -349,6 +352,7 @@ def verify_checkpoint(manifest_path: str | os.PathLike, check_hash: bool = True)
         manifest_path=manifest_path,
         files=files,
         algorithm=str(manifest.get("algorithm", "")),
+        n_envs=manifest.get("n_envs"),
         extra=dict(manifest.get("extra", {})),
     )
 
@@ -399,6 +403,11 @@ def load_checkpoint(
     if info.algorithm and info.algorithm != algo_class.__name__:
         raise CheckpointError(
             f"checkpoint {info.manifest_path} was written by {info.algorithm}, cannot resume it as {algo_class.__name__}"
+        )
+    if env is not None and info.n_envs is not None and env.num_envs != info.n_envs:
+        raise CheckpointError(
+            f"checkpoint {info.manifest_path} was written with n_envs={info.n_envs}; "
+            f"resume it with the same number of envs, not {env.num_envs}"
         )
     if env is not None and "vecnormalize" in info.files:
         if not isinstance(env, VecNormalize):

@@ -259,3 +259,15 @@ def test_replay_buffer_round_trip_is_exact_and_compact(tmp_path, buffer_size):
         rows_bytes = sum(v.nbytes for v in vars(model.replay_buffer).values() if isinstance(v, np.ndarray))
         tree_bytes = sum(t.tree.nbytes for t in model.replay_buffer.trees)
         assert size < tree_bytes + rows_bytes / 100
+
+
+def test_resume_with_another_number_of_envs_is_refused(trained):
+    from stable_baselines3.common.env_util import make_vec_env
+
+    _, directory = trained
+    info = find_latest_checkpoint(directory)
+    assert info.n_envs == 1
+    with pytest.raises(
+        CheckpointError, match="written with n_envs=1; resume it with the same number of envs, not 2"
+    ):
+        load_checkpoint(info, SAC, env=make_vec_env("Pendulum-v1", n_envs=2))
