@@ -40,9 +40,14 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-import rl_zoo3.exp_manager
-import rl_zoo3.hyperparams_opt
-import rl_zoo3.utils
+try:
+    import rl_zoo3.exp_manager
+    import rl_zoo3.hyperparams_opt
+    import rl_zoo3.utils
+except ImportError as error:  # pragma: no cover - rl-zoo3 is the optional "zoo" extra
+    raise ImportError(
+        f"python -m sb3_dsach.zoo needs rl-zoo3 and optuna: pip install 'sb3_dsach[zoo]' ({error})"
+    ) from error
 
 import sb3_dsach  # noqa: F401  (registers multilane-v0)
 from sb3_dsach.checkpoint import (
