@@ -426,6 +426,43 @@ def load_checkpoint(
     return model
 
 
+class RunLock:
+    """An exclusive lock on a run folder, so that two processes never train into it at once.
+
+    Uses ``fcntl.flock`` on ``<directory>/.lock``: the lock dies with its process (also on
+    SIGKILL), so a killed run never leaves a stale lock behind. On platforms without ``fcntl``
+    it does nothing.
+
+    :raises CheckpointError: when another process holds the lock
+    """
+
+    def __init__(self, directory: str | os.PathLike):
+        self.path = Path(directory) / ".lock"
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._handle = open(self.path, "a+")
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - Windows
+            return
+        try:
+            fcntl.flock(self._handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._handle.close()
+            raise CheckpointError(
+                f"another process is training in {self.path.parent} (it holds {self.path}); "
+                "stop it or use another folder"
+            ) from None
+        self._handle.seek(0)
+        self._handle.truncate()
+        self._handle.write(f"{os.getpid()}\n")
+        self._handle.flush()
+
+    def release(self) -> None:
+        """Release the lock (also happens when the process exits)."""
+        if not self._handle.closed:
+            self._handle.close()
+
+
 class AtomicCheckpointCallback(BaseCallback):
     """Save an atomic checkpoint (model + replay buffer) every ``save_freq`` environment steps.
 

@@ -358,6 +358,7 @@ def train(args: argparse.Namespace) -> Any:
     from sb3_dsach.checkpoint import (
         AtomicCheckpointCallback,
         CheckpointError,
+        RunLock,
         find_latest_checkpoint,
         list_checkpoints,
         load_checkpoint,
@@ -400,6 +401,7 @@ def train(args: argparse.Namespace) -> Any:
 
     log_dir = Path(args.log_dir or f"runs/{args.algo}_{args.env}_seed{args.seed}")
     checkpoint_dir = log_dir / CHECKPOINT_DIRNAME
+    lock = RunLock(log_dir)  # held until this process ends
     info = None
     if args.resume:
         remove_stale_temporaries(checkpoint_dir)
@@ -465,6 +467,7 @@ def train(args: argparse.Namespace) -> Any:
     model.save(log_dir / MODEL_NAME)
     env.close()
     print(f"[train] {model.num_timesteps} steps; model saved to {log_dir / MODEL_NAME}")
+    lock.release()
     return model
 
 

@@ -53,6 +53,7 @@ import sb3_dsach  # noqa: F401  (registers multilane-v0)
 from sb3_dsach.checkpoint import (
     AtomicCheckpointCallback,
     CheckpointError,
+    RunLock,
     find_latest_checkpoint,
     load_checkpoint,
     remove_stale_temporaries,
@@ -217,6 +218,7 @@ def _make_experiment_manager(base: type, extra: argparse.Namespace) -> type:
                 if self.optimize_hyperparameters:
                     raise ValueError("--resume cannot be combined with -optimize")
                 run_dir = _resume_dir(log_folder, algo, env_id, extra.resume)
+                self.run_lock = RunLock(run_dir)  # refuses a run another process is still training
                 self.save_path = str(run_dir)
                 self.params_path = os.path.join(self.save_path, self.env_name)
                 remove_stale_temporaries(run_dir / CHECKPOINT_DIRNAME)
@@ -238,6 +240,8 @@ def _make_experiment_manager(base: type, extra: argparse.Namespace) -> type:
         def create_callbacks(self) -> None:
             super().create_callbacks()
             if self.checkpoint_freq > 0 and not self.optimize_hyperparameters:
+                if self.resume_info is None:
+                    self.run_lock = RunLock(self.save_path)
                 self.callbacks.append(
                     AtomicCheckpointCallback(
                         save_freq=self.checkpoint_freq,

@@ -271,3 +271,29 @@ def test_resume_with_another_number_of_envs_is_refused(trained):
         CheckpointError, match="written with n_envs=1; resume it with the same number of envs, not 2"
     ):
         load_checkpoint(info, SAC, env=make_vec_env("Pendulum-v1", n_envs=2))
+
+
+def test_run_lock_is_exclusive_and_dies_with_its_process(tmp_path):
+    import subprocess
+    import sys
+
+    from sb3_dsach.checkpoint import RunLock
+
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            f"from sb3_dsach.checkpoint import RunLock; lock = RunLock({str(tmp_path)!r}); print('held', flush=True); input()",
+        ],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(CheckpointError, match="another process is training in"):
+            RunLock(tmp_path)
+    finally:
+        holder.kill()
+        holder.wait()
+    RunLock(tmp_path).release()  # a killed holder leaves no stale lock
