@@ -127,7 +127,7 @@ def _argv(prog: str, args: list[str]) -> Iterator[None]:
 
 
 def _extra_train_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m sb3_dsach.zoo train", add_help=False)
+    parser = argparse.ArgumentParser(prog="python -m sb3_dsach.zoo train", add_help=False, allow_abbrev=False)
     group = parser.add_argument_group("sb3_dsach additions")
     group.add_argument(
         "--checkpoint-freq",
@@ -150,7 +150,7 @@ def _extra_train_parser() -> argparse.ArgumentParser:
 
 def _zoo_options(args: list[str]) -> argparse.Namespace:
     """The rl-zoo3 train options that the bridge itself needs to look at."""
-    parser = argparse.ArgumentParser(add_help=False)
+    parser = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
     parser.add_argument("-optimize", "--optimize-hyperparameters", action="store_true", default=False)
     parser.add_argument("--storage", default=None)
     parser.add_argument("--study-name", default=None)
