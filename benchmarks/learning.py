@@ -54,19 +54,22 @@ def make_env(config: str, limit: float):
     return CostWrapper(gym.make("Pendulum-v1"), cost_fn)
 
 
-def make_model(config: str, env, seed: int):
+def make_model(config: str, env, seed: int, net_arch: list[int] | None = None):
     from stable_baselines3 import SAC
 
     from sb3_dsach import DSAC, DSACH
 
+    kwargs: dict[str, Any] = dict(seed=seed, **COMMON)
+    if net_arch:  # same hidden sizes for every algorithm; each keeps its activation (SAC ReLU, DSAC GELU)
+        kwargs["policy_kwargs"] = dict(net_arch=list(net_arch))
     if config == "sac":
-        return SAC("MlpPolicy", env, seed=seed, **COMMON)
+        return SAC("MlpPolicy", env, **kwargs)
     if config == "dsac":
-        return DSAC("MlpPolicy", env, seed=seed, **COMMON)
+        return DSAC("MlpPolicy", env, **kwargs)
     if config == "dsac_lr3e-4":
-        return DSAC("MlpPolicy", env, seed=seed, learning_rate=3e-4, **COMMON)
+        return DSAC("MlpPolicy", env, learning_rate=3e-4, **kwargs)
     if config in ("dsach_cost0", "dsach_cost"):
-        return DSACH("MlpPolicy", env, seed=seed, **COMMON)
+        return DSACH("MlpPolicy", env, **kwargs)
     raise ValueError(f"unknown config {config!r}, expected one of {CONFIGS}")
 
 
@@ -89,13 +92,19 @@ def evaluate(model, limit: float, episodes: int, seed: int) -> dict[str, float]:
 
 
 def run_one(
-    config: str, seed: int, steps: int, limit: float, eval_every: int, eval_episodes: int
+    config: str,
+    seed: int,
+    steps: int,
+    limit: float,
+    eval_every: int,
+    eval_episodes: int,
+    net_arch: list[int] | None,
 ) -> dict[str, Any]:
     import torch as th
 
     th.set_num_threads(1)
     env = make_env(config, limit)
-    model = make_model(config, env, seed)
+    model = make_model(config, env, seed, net_arch)
     curve = []
     start = time.perf_counter()
     done_steps = 0
@@ -116,7 +125,7 @@ def run_one(
         "final": final,
         "curve": curve,
         "wall_seconds": train_seconds,
-        "settings": {k: v for k, v in COMMON.items() if k != "device"},
+        "settings": {**{k: v for k, v in COMMON.items() if k != "device"}, "net_arch": net_arch or "default"},
     }
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / f"{config}_seed{seed}.json").write_text(json.dumps(result, indent=1))
@@ -129,8 +138,8 @@ def summary(results_dir: Path = RESULTS) -> str:
         data = json.loads(path.read_text())
         rows.setdefault(data["config"], []).append(data)
     lines = [
-        "| config | seeds | steps | final return (mean ± std over seeds) | episode cost (mean ± std) | wall s / run |",
-        "|---|---|---|---|---|---|",
+        "| config | seeds | steps | nets | final return (mean ± std over seeds) | episode cost (mean ± std) | wall s / run |",
+        "|---|---|---|---|---|---|---|",
     ]
     for config in CONFIGS:
         runs = rows.get(config, [])
@@ -141,7 +150,7 @@ def summary(results_dir: Path = RESULTS) -> str:
         wall = np.mean([r["wall_seconds"] for r in runs])
         seeds = ",".join(str(r["seed"]) for r in sorted(runs, key=lambda r: r["seed"]))
         lines.append(
-            f"| {config} | {seeds} | {runs[0]['steps']} | {ret.mean():.1f} ± {ret.std():.1f} | "
+            f"| {config} | {seeds} | {runs[0]['steps']} | {runs[0]['settings'].get('net_arch', 'default')} | {ret.mean():.1f} ± {ret.std():.1f} | "
             f"{cost.mean():.1f} ± {cost.std():.1f} | {wall:.0f} |"
         )
     return "\n".join(lines)
@@ -160,6 +169,13 @@ def main() -> None:
     run.add_argument("--eval-every", type=int, default=5_000)
     run.add_argument("--eval-episodes", type=int, default=20)
     run.add_argument("--workers", type=int, default=2)
+    run.add_argument(
+        "--net-arch",
+        type=int,
+        nargs="*",
+        default=None,
+        help="hidden sizes for all algorithms (default: each one's own)",
+    )
     sub.add_parser("summary")
     args = parser.parse_args()
 
@@ -170,7 +186,9 @@ def main() -> None:
     jobs = [(c, s) for s in args.seeds for c in args.configs]
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         futures = {
-            pool.submit(run_one, c, s, args.steps, args.limit, args.eval_every, args.eval_episodes): (c, s)
+            pool.submit(
+                run_one, c, s, args.steps, args.limit, args.eval_every, args.eval_episodes, args.net_arch
+            ): (c, s)
             for c, s in jobs
         }
         for fut in as_completed(futures):
