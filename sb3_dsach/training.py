@@ -1,4 +1,4 @@
-"""``python -m sb3_dsach train``: train DSACH / DSAC / SAC with checkpoints that survive faults.
+"""``python -m sb3_dsach train``: train DSACH / DSAC / DSACLag / SAC with checkpoints that survive faults.
 
 One run lives in one folder (``--log-dir``)::
 
@@ -42,6 +42,7 @@ MODEL_NAME = "model.zip"
 ALGORITHMS: dict[str, tuple[str, str]] = {
     "dsach": ("sb3_dsach.dsac_h", "DSACH"),
     "dsac": ("sb3_dsach.dsac", "DSAC"),
+    "dsac_lag": ("sb3_dsach.dsac_lag", "DSACLag"),
     "sac": ("stable_baselines3", "SAC"),
 }
 #: rl-zoo3 YAML keys that need rl-zoo3's ExperimentManager
@@ -205,7 +206,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The ``python -m sb3_dsach train`` argument parser."""
     parser = argparse.ArgumentParser(
         prog="python -m sb3_dsach train",
-        description="Train DSACH / DSAC / SAC with atomic checkpoints (model + replay buffer) and --resume.",
+        description="Train DSACH / DSAC / DSACLag / SAC with atomic checkpoints (model + replay buffer) and --resume.",
     )
     parser.add_argument(
         "--algo", default="dsach", choices=sorted(ALGORITHMS), help="algorithm (default: %(default)s)"

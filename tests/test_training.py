@@ -170,6 +170,21 @@ def test_help_documents_the_options(capsys):
         assert option in text
 
 
+@pytest.mark.parametrize("algo", ["dsach", "dsac", "dsac_lag", "sac"])
+def test_every_pendulum_config_builds_its_algorithm(algo):
+    import gymnasium as gym
+
+    from sb3_dsach.training import algorithm_class
+
+    setup = prepare_hyperparams(read_hyperparams(REPO / "zoo_configs" / f"{algo}.yml", "Pendulum-v1"))
+    env = setup.env_wrapper(gym.make("Pendulum-v1"))
+    kwargs = {**setup.algo_kwargs, "buffer_size": 10}
+    model = algorithm_class(algo)(env=env, device="cpu", **kwargs)
+    env.reset(seed=0)
+    info = env.step(env.action_space.sample())[4]
+    assert "cost" in info and model.batch_size == 256
+
+
 def test_paper_config_maps_to_constructor_arguments():
     from torch import nn
 
