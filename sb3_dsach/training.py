@@ -409,9 +409,10 @@ def train(args: argparse.Namespace) -> Any:
         info = find_latest_checkpoint(checkpoint_dir, verbose=args.verbose)
         if info is None:
             raise CheckpointError(f"--resume: no checkpoint in {checkpoint_dir}")
-    elif list_checkpoints(checkpoint_dir):
+    elif list_checkpoints(checkpoint_dir) or (log_dir / MODEL_NAME).exists():
         raise CheckpointError(
-            f"{checkpoint_dir} already holds checkpoints: pass --resume to continue that run, or another --log-dir"
+            f"{log_dir} already holds a run (checkpoints or {MODEL_NAME}): pass --resume to continue it, "
+            "or choose another --log-dir"
         )
     log_dir.mkdir(parents=True, exist_ok=True)
     start_step = info.timesteps if info is not None else 0

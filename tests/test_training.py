@@ -146,8 +146,15 @@ def test_refuses_to_overwrite_or_resume_nothing(tmp_path):
         main([*_train_cmd(tmp_path / "empty", FREQ)[4:], "--resume"])
     log_dir = tmp_path / "run"
     assert main(_train_cmd(log_dir, FREQ)[4:]) == 0
-    with pytest.raises(CheckpointError, match="already holds checkpoints: pass --resume"):
+    with pytest.raises(
+        CheckpointError, match=r"already holds a run \(checkpoints or model.zip\): pass --resume"
+    ):
         main(_train_cmd(log_dir, FREQ)[4:])
+    no_checkpoints = [*_train_cmd(tmp_path / "plain", FREQ)[4:], "--checkpoint-freq", "0"]
+    assert main(no_checkpoints) == 0
+    assert not list_checkpoints(tmp_path / "plain" / "checkpoints")
+    with pytest.raises(CheckpointError, match="already holds a run"):
+        main(no_checkpoints)
 
 
 def test_help_documents_the_options(capsys):
