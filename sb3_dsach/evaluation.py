@@ -515,10 +515,10 @@ def detect_algo(path: str | os.PathLike) -> str:
     except (OSError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
         raise ValueError(f"{os.fspath(path)!r} is not a readable SB3 model zip ({exc})") from exc
     policy_module = str(data.get("policy_class", {}).get("__module__", ""))
-    if "harmonic_rho" in data:
-        return "dsach"
     if any(k.startswith("lagrang") or k == "cost_limit" for k in data):
         return "dsac_lag"
+    if "harmonic_rho" in data:
+        return "dsach"
     if policy_module.startswith("stable_baselines3.sac"):
         return "sac"
     if policy_module.startswith("sb3_dsach"):
