@@ -249,7 +249,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--resume",
         action="store_true",
-        help="continue the run in --log-dir from its last valid checkpoint, up to the same total --timesteps",
+        help="continue the run in --log-dir from its last valid checkpoint, up to the same total --timesteps "
+        "(starts it when it has no checkpoint yet)",
     )
     parser.add_argument(
         "--eval-freq",
@@ -406,9 +407,15 @@ def train(args: argparse.Namespace) -> Any:
     info = None
     if args.resume:
         remove_stale_temporaries(checkpoint_dir)
-        info = find_latest_checkpoint(checkpoint_dir, verbose=args.verbose)
+        info = find_latest_checkpoint(checkpoint_dir, verbose=args.verbose)  # raises if all are corrupt
+        if info is None and (log_dir / MODEL_NAME).exists():
+            raise CheckpointError(
+                f"--resume: {log_dir} holds a finished run ({MODEL_NAME}) without checkpoints to continue from"
+            )
         if info is None:
-            raise CheckpointError(f"--resume: no checkpoint in {checkpoint_dir}")
+            # Killed before its first checkpoint (or never started): the same command starts it,
+            # so a scheduler can always pass --resume.
+            print(f"[train] --resume: no checkpoint in {checkpoint_dir} yet; starting the run from step 0")
     elif list_checkpoints(checkpoint_dir) or (log_dir / MODEL_NAME).exists():
         raise CheckpointError(
             f"{log_dir} already holds a run (checkpoints or {MODEL_NAME}): pass --resume to continue it, "

@@ -139,11 +139,14 @@ def test_resume_falls_back_past_a_corrupt_checkpoint(tmp_path, capsys):
     assert f"{3 * FREQ} steps; model saved" in out
 
 
-def test_refuses_to_overwrite_or_resume_nothing(tmp_path):
+def test_refuses_to_overwrite_and_resume_starts_a_new_run(tmp_path, capsys):
     from sb3_dsach.checkpoint import CheckpointError
 
-    with pytest.raises(CheckpointError, match="--resume: no checkpoint in"):
-        main([*_train_cmd(tmp_path / "empty", FREQ)[4:], "--resume"])
+    # --resume on a run killed before its first checkpoint starts it from step 0.
+    (tmp_path / "early" / "checkpoints").mkdir(parents=True)
+    assert main([*_train_cmd(tmp_path / "early", FREQ)[4:], "--resume"]) == 0
+    assert "no checkpoint in" in capsys.readouterr().out
+    assert [t for t, _ in list_checkpoints(tmp_path / "early" / "checkpoints")] == [FREQ]
     log_dir = tmp_path / "run"
     assert main(_train_cmd(log_dir, FREQ)[4:]) == 0
     with pytest.raises(
@@ -155,6 +158,8 @@ def test_refuses_to_overwrite_or_resume_nothing(tmp_path):
     assert not list_checkpoints(tmp_path / "plain" / "checkpoints")
     with pytest.raises(CheckpointError, match="already holds a run"):
         main(no_checkpoints)
+    with pytest.raises(CheckpointError, match="holds a finished run .* without checkpoints"):
+        main([*no_checkpoints, "--resume"])
 
 
 def test_help_documents_the_options(capsys):
