@@ -235,6 +235,9 @@ def save_checkpoint(
     timesteps = int(model.num_timesteps)
     stem = checkpoint_stem(timesteps)
 
+    # A manifest left at this step count (a run resumed from an older checkpoint reaches it
+    # again) describes files about to be replaced: withdraw it first.
+    (directory / f"{stem}.json").unlink(missing_ok=True)
     records: dict[str, dict[str, Any]] = {}
     final = directory / f"{stem}.zip"
     tmp = _tmp_path(final)
