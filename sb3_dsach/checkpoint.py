@@ -22,7 +22,8 @@ a truncated or corrupt checkpoint raises :class:`CheckpointError` naming the fil
 Resuming (``python -m sb3_dsach train --resume`` or ``python -m sb3_dsach.zoo train --resume``)
 is :func:`load_checkpoint` followed by ``model.learn(total - model.num_timesteps,
 reset_num_timesteps=False)``: the step counter, the replay buffer and the optimiser states
-continue, so a run killed with SIGKILL loses at most one checkpoint interval.
+continue, so a run killed with SIGKILL loses at most one checkpoint interval (plus one
+rollout, ``train_freq * n_envs - 1`` steps, since checkpoints are taken between rollouts).
 """
 
 from __future__ import annotations
