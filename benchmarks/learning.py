@@ -11,6 +11,7 @@ Configurations (each algorithm at its package defaults otherwise):
 - ``sac``: SB3 SAC (lr 3e-4, ``[256, 256]`` ReLU nets)
 - ``dsac``: DSAC (critic lr 1e-4, actor/alpha lr 3e-4, ``[256]*3`` GELU, policy delay 2)
 - ``dsac_lr3e-4``: DSAC with critic lr 3e-4 (SAC's learning rate)
+- ``dsac_sac_rates``: DSAC with SAC's update budget (lr 3e-4 everywhere, ``policy_delay=1``)
 - ``dsach_cost0``: DSACH on Pendulum with cost 0 everywhere
 - ``dsach_cost``: DSACH on Pendulum with ``PendulumCost(limit)``
 
@@ -35,7 +36,7 @@ from typing import Any
 import numpy as np
 
 RESULTS = Path(__file__).resolve().parent / "results" / "learning"
-CONFIGS = ("sac", "dsac", "dsac_lr3e-4", "dsach_cost0", "dsach_cost")
+CONFIGS = ("sac", "dsac", "dsac_lr3e-4", "dsac_sac_rates", "dsach_cost0", "dsach_cost")
 COMMON = dict(
     learning_starts=100, batch_size=256, train_freq=1, gradient_steps=1, buffer_size=1_000_000, device="cpu"
 )
@@ -68,6 +69,8 @@ def make_model(config: str, env, seed: int, net_arch: list[int] | None = None):
         return DSAC("MlpPolicy", env, **kwargs)
     if config == "dsac_lr3e-4":
         return DSAC("MlpPolicy", env, learning_rate=3e-4, **kwargs)
+    if config == "dsac_sac_rates":  # SAC's update budget: lr 3e-4 everywhere, actor/alpha/targets every step
+        return DSAC("MlpPolicy", env, learning_rate=3e-4, policy_delay=1, **kwargs)
     if config in ("dsach_cost0", "dsach_cost"):
         return DSACH("MlpPolicy", env, **kwargs)
     raise ValueError(f"unknown config {config!r}, expected one of {CONFIGS}")
