@@ -482,7 +482,7 @@ def train(args: argparse.Namespace) -> Any:
 
 def _buffer_size(model: Any) -> int | None:
     buffer = getattr(model, "replay_buffer", None)
-    return None if buffer is None else int(buffer.size())
+    return None if buffer is None else int(buffer.size() * buffer.n_envs)  # size() counts rows of n_envs
 
 
 def _has_tensorboard() -> bool:
