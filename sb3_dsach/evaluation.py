@@ -623,6 +623,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--env-config", type=json.loads, default=None, help="JSON dict of env config overrides"
     )
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch CPU threads (default 1: fastest for one observation at a time)",
+    )
     parser.add_argument("--device", default="auto")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
@@ -631,6 +637,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m sb3_dsach evaluate``."""
     args = build_parser().parse_args(argv)
+    import torch
+
+    torch.set_num_threads(args.threads)  # more threads only add OpenMP overhead for batch-1 inference
     if args.seed_base < HELD_OUT_SEED_BASE:
         print(
             f"warning: --seed-base {args.seed_base} is below {HELD_OUT_SEED_BASE}: these seeds may overlap training seeds",

@@ -69,7 +69,7 @@ _HISTOGRAMS = {
 # file name -> ((x column, scale, label), (y column, scale, label), density unit, title)
 _JOINT = {
     "stats_acceleration_vs_speed.png": (
-        ("speed", 1.0, "longitudinal speed $v_x$ [m/s]"),
+        ("speed", 1.0, "ego speed $v$ [m/s]"),
         ("a_x", 1.0, "longitudinal acceleration $a_x$ [m/s$^2$]"),
         "s$^3$/m$^2$",
         "Joint distribution: acceleration vs speed",
@@ -181,7 +181,7 @@ def plot_training_curves(
         ax.set_xlabel("environment steps")
         ax.set_ylabel(f"{name.lower()} [fraction of episodes]")
         ax.set_ylim(-0.03, 1.03)
-        ax.set_title(f"{name} on held-out scenarios")
+        ax.set_title(f"{name} on validation scenarios (held out)")
         ax.grid(alpha=0.3)
         ax.legend(loc="best", fontsize=8)
         ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 3))

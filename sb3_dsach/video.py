@@ -143,6 +143,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--env-config", type=json.loads, default=None, help="JSON dict of env config overrides"
     )
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch CPU threads (default 1: fastest for one observation at a time)",
+    )
     parser.add_argument("--device", default="auto")
     return parser
 
@@ -150,6 +156,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m sb3_dsach record``."""
     args = build_parser().parse_args(argv)
+    import torch
+
+    torch.set_num_threads(args.threads)  # more threads only add OpenMP overhead for batch-1 inference
     model = load_model(args.model, args.algo, args.device)
     result = record_videos(
         model,
