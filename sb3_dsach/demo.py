@@ -17,6 +17,7 @@ docs/workflow.md).
 from __future__ import annotations
 
 import argparse
+import glob
 import json
 import os
 import time
@@ -123,6 +124,12 @@ def _train_evaluate_plot_record(
     paths = {name: os.path.join(out, name) for name in ("train", "eval", "figures", "video")}
     for name in ("train", "eval", "figures"):  # video/: RecordVideo makes it (and warns if it exists)
         os.makedirs(paths[name], exist_ok=True)
+    # A second `make demo` starts a new curve and new frames instead of appending to the old ones.
+    stale = [os.path.join(paths["train"], "eval_curve.csv")]
+    stale += glob.glob(os.path.join(paths["video"], "frames", "*.png"))
+    for path in stale:
+        if os.path.exists(path):
+            os.remove(path)
     timings: dict[str, float] = {}
 
     start = time.time()

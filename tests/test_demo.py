@@ -12,6 +12,8 @@ from sb3_dsach.plots import STAT_FIGURES
 
 def test_demo_writes_model_metrics_figures_and_video(tmp_path, capsys):
     out = tmp_path / "demo_output"
+    (out / "train").mkdir(parents=True)
+    (out / "train" / "eval_curve.csv").write_text("timesteps,arrival_rate\n999,1.0\n")  # an earlier demo's curve
     assert main(["demo", "--out", str(out), "--timesteps", "300", "--eval-episodes", "2", "--eval-freq", "150",
                  "--no-progress"]) == 0  # fmt: skip
     printed = capsys.readouterr().out
