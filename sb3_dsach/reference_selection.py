@@ -34,6 +34,7 @@ __all__ = [
     "ReferenceSelector",
     "choose_reference",
     "critic_values",
+    "default_cost_weight",
     "normalise_preferences",
     "preference_values",
 ]
@@ -98,13 +99,22 @@ def normalise_preferences(values: dict[str, float | None]) -> dict[str, float]:
     return out
 
 
+def default_cost_weight(model: Any) -> float:
+    """lambda of ``Q_r - lambda Q_c``: DSAC-H's ``cost_weight``, DSACLag's current multiplier
+    lambda_L (its actor minimises ``alpha log pi - Q_r + lambda_L Q_c``), else 1.0."""
+    lagrangian = getattr(model, "lagrangian", None)
+    if lagrangian is not None and hasattr(lagrangian, "value"):
+        return float(lagrangian.value)
+    return float(getattr(model, "cost_weight", 1.0))
+
+
 def critic_values(model: Any, observations: np.ndarray, cost_weight: float | None = None) -> np.ndarray:
     """value = Q_r(o, pi(o)) - lambda Q_c(o, pi(o)) for a batch of raw observations.
 
     Works with DSAC-H / DSACLag (``policy.reward_value`` and ``policy.cost_value``),
     DSAC (``policy.reward_value`` only) and SB3's SAC (``policy.critic``: min over the
-    twin Q-networks). ``cost_weight`` defaults to the model's ``cost_weight`` (1.0 if
-    it has none). Returns a float64 array of shape (n,).
+    twin Q-networks). ``cost_weight`` defaults to :func:`default_cost_weight`.
+    Returns a float64 array of shape (n,).
     """
     import torch
 
@@ -123,7 +133,7 @@ def critic_values(model: Any, observations: np.ndarray, cost_weight: float | Non
             )
         value = q_r.reshape(-1).double()
         if hasattr(policy, "cost_value"):
-            lam = cost_weight if cost_weight is not None else float(getattr(model, "cost_weight", 1.0))
+            lam = cost_weight if cost_weight is not None else default_cost_weight(model)
             value = value - lam * policy.cost_value(obs_tensor, actions).reshape(-1).double()
     out = value.cpu().numpy()
     if not np.all(np.isfinite(out)):

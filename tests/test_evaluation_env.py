@@ -160,3 +160,25 @@ def test_saved_models_load_small_and_give_preference_values(tmp_path, algo):
     first = result.records[0]
     values = [first[f"pref_{k}"] for k in ("left", "keep", "right")]
     assert sum(v is not None for v in values) >= 2 and all(math.isfinite(v) for v in values if v is not None)
+
+
+def test_default_cost_weight_per_algorithm():
+    from sb3_dsach import DSACH, DSACLag
+    from sb3_dsach.reference_selection import default_cost_weight
+
+    small = {"policy_kwargs": {"net_arch": [8]}, "buffer_size": 10}
+    assert default_cost_weight(DSACH("MlpPolicy", "multilane-v0", cost_weight=2.5, **small)) == 2.5
+    lag = DSACLag("MlpPolicy", "multilane-v0", **small)
+    lag.lagrangian.value = 0.7
+    assert default_cost_weight(lag) == 0.7
+
+
+def test_long_route_config_builds_a_12_km_route():
+    env = gym.make("multilane-v0", config=evaluation_config(long_route=True))
+    try:
+        _, info = env.reset(seed=held_out_seeds(1)[0])
+        assert info["route_length"] == pytest.approx(12_000.0)
+        assert env.unwrapped.config["duration"] >= 1500.0  # 12 km at 8 m/s
+        assert env.unwrapped.config["reference_redraw_rate"] == 0.0
+    finally:
+        env.close()
