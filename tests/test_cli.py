@@ -67,3 +67,11 @@ def test_python_dash_m_runs_a_command_help():
     )
     assert proc.returncode == 0, proc.stderr
     assert "--long-route" in proc.stdout and "--n-envs" in proc.stdout
+
+
+@pytest.mark.parametrize("command", ["train", "evaluate", "plot", "record", "demo"])
+def test_each_command_dispatches_to_its_module(command, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main([command, "--help"])
+    assert exit_info.value.code == 0
+    assert f"python -m sb3_dsach {command}" in capsys.readouterr().out
