@@ -11,11 +11,12 @@ import sys
 from collections.abc import Sequence
 
 COMMANDS = {
-    "train": ("sb3_dsach.training", "train DSAC / DSACH / SAC (checkpoints, --resume)"),
+    "train": ("sb3_dsach.training", "train DSACH / DSAC / DSACLag / SAC (checkpoints, --resume)"),
     "evaluate": ("sb3_dsach.evaluation", "run a saved model on held-out scenarios: metrics.json + steps.csv"),
     "plot": ("sb3_dsach.plots", "figures: `plot curves RUN_DIR...` or `plot stats EVAL_DIR`"),
     "record": ("sb3_dsach.video", "mp4 videos of a saved model with the action-preference bars"),
     "demo": ("sb3_dsach.demo", "short end-to-end run: train, evaluate, plot, record"),
+    "experiment": ("sb3_dsach.experiment", "algorithm x seed grid (process pool or Ray), evaluation, comparison"),
 }
 
 

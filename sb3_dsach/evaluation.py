@@ -38,6 +38,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from sb3_dsach.algorithms import ALGORITHMS, algorithm_class, algorithm_name
 from sb3_dsach.reference_selection import CANDIDATES, ReferenceSelector
 
 HELD_OUT_SEED_BASE = 10_000_000
@@ -391,7 +392,7 @@ def _agent_blob(agent: Agent) -> tuple[str, Any]:
     if hasattr(agent, "save") and hasattr(agent, "policy"):
         buffer = io.BytesIO()
         agent.save(buffer)  # SB3 zip, without the replay buffer
-        return (_algo_name(agent), buffer.getvalue())
+        return (algorithm_name(agent), buffer.getvalue())
     return ("callable", agent)
 
 
@@ -484,29 +485,6 @@ def evaluate_policy_scenarios(
 
 # --------------------------------------------------------------------------- models and files
 
-_ALGOS = ("dsach", "dsac", "dsac_lag", "sac")
-
-
-def _algo_class(algo: str) -> Any:
-    algo = algo.lower().replace("-", "_")
-    if algo == "dsach":
-        from sb3_dsach import DSACH as cls
-    elif algo == "dsac":
-        from sb3_dsach import DSAC as cls
-    elif algo in ("dsac_lag", "dsaclag"):
-        from sb3_dsach import DSACLag as cls
-    elif algo == "sac":
-        from stable_baselines3 import SAC as cls
-    else:
-        raise ValueError(f"unknown algo {algo!r}; expected one of {_ALGOS}")
-    return cls
-
-
-def _algo_name(model: Any) -> str:
-    name = type(model).__name__.lower()
-    return {"dsach": "dsach", "dsac": "dsac", "dsaclag": "dsac_lag", "sac": "sac"}.get(name, name)
-
-
 def detect_algo(path: str | os.PathLike) -> str:
     """Guess the algorithm of a saved SB3 zip from the parameters it stores."""
     try:
@@ -516,7 +494,7 @@ def detect_algo(path: str | os.PathLike) -> str:
         raise ValueError(f"{os.fspath(path)!r} is not a readable SB3 model zip ({exc})") from exc
     policy_module = str(data.get("policy_class", {}).get("__module__", ""))
     if any(k.startswith("lagrang") or k == "cost_limit" for k in data):
-        return "dsac_lag"
+        return "dsaclag"
     if "harmonic_rho" in data:
         return "dsach"
     if policy_module.startswith("stable_baselines3.sac"):
@@ -524,7 +502,7 @@ def detect_algo(path: str | os.PathLike) -> str:
     if policy_module.startswith("sb3_dsach"):
         return "dsac"
     raise ValueError(
-        f"cannot tell the algorithm of {os.fspath(path)!r} (policy module {policy_module!r}); pass --algo {'|'.join(_ALGOS)}"
+        f"cannot tell the algorithm of {os.fspath(path)!r} (policy module {policy_module!r}); pass --algo {'|'.join(ALGORITHMS)}"
     )
 
 
@@ -532,7 +510,7 @@ def load_model(path: Any, algo: str | None = None, device: str = "auto") -> Any:
     """Load a saved model for inference, without allocating its full replay buffer.
 
     :param path: a .zip path (or a file-like object holding one).
-    :param algo: one of dsach, dsac, dsac_lag, sac; default: detected from the file.
+    :param algo: one of dsach, dsac, dsaclag, sac; default: detected from the file.
     """
     if isinstance(path, (str, os.PathLike)):
         path = os.fspath(path)
@@ -546,7 +524,7 @@ def load_model(path: Any, algo: str | None = None, device: str = "auto") -> Any:
         algo = detect_algo(path)
     from sb3_dsach.loading import load_for_inference
 
-    return load_for_inference(path, _algo_class(algo), device=device)
+    return load_for_inference(path, algorithm_class(algo), device=device)
 
 
 def write_results(result: EvaluationResult, out_dir: str | os.PathLike, extra: dict | None = None) -> dict:
@@ -605,7 +583,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="keep the env's reference (no action preferences)",
     )
     parser.add_argument(
-        "--algo", choices=["dsach", "dsac", "dsac_lag", "sac"], default=None, help="default: detected"
+        "--algo", choices=sorted(ALGORITHMS), default=None, help="default: detected"
     )
     parser.add_argument(
         "--selection-period", type=int, default=10, help="steps between reference choices (10 = 1 s)"
@@ -664,7 +642,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     extra = {
         "model": os.fspath(args.model),
-        "algo": _algo_name(model),
+        "algo": algorithm_name(model),
         "seeds": [held_out_seeds(args.episodes, args.seed_base)[0], args.seed_base + args.episodes - 1],
         "reference_selection": not args.no_reference_selection,
         "env_config": config,

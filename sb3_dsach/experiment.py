@@ -143,7 +143,7 @@ def run_grid(
         ray.init(address=None if ray_address == "local" else ray_address, log_to_driver=False)
     task = ray.remote(num_cpus=threads)(_ray_train)
     refs = [task.remote(asdict(spec), threads) for spec, _ in todo]
-    for (spec, run_dir), files in zip(todo, ray.get(refs)):
+    for (_, run_dir), files in zip(todo, ray.get(refs)):
         run_dir.mkdir(parents=True, exist_ok=True)
         for name, blob in files.items():
             (run_dir / name).write_bytes(blob)
@@ -293,7 +293,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name, value in (("--timesteps", args.timesteps), ("--episodes", args.episodes)):
         if value < 1:
             raise SystemExit(f"{name} must be >= 1, got {value}")
-    from sb3_dsach.training import ALGORITHMS
+    from sb3_dsach.algorithms import ALGORITHMS
 
     unknown = [a for a in args.algos if a not in ALGORITHMS]
     if unknown:

@@ -36,26 +36,13 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from sb3_dsach.algorithms import ALGORITHMS, algorithm_class
+
 CHECKPOINT_DIRNAME = "checkpoints"
 MODEL_NAME = "model.zip"
-#: algorithm name on the command line -> (module, class)
-ALGORITHMS: dict[str, tuple[str, str]] = {
-    "dsach": ("sb3_dsach.dsac_h", "DSACH"),
-    "dsac": ("sb3_dsach.dsac", "DSAC"),
-    "dsac_lag": ("sb3_dsach.dsac_lag", "DSACLag"),
-    "sac": ("stable_baselines3", "SAC"),
-}
 #: rl-zoo3 YAML keys that need rl-zoo3's ExperimentManager
 ZOO_ONLY_KEYS = ("normalize", "frame_stack", "callback", "vec_env_wrapper", "monitor_kwargs")
 _REPO_CONFIGS = Path(__file__).resolve().parent.parent / "zoo_configs"
-
-
-def algorithm_class(name: str) -> type:
-    """The algorithm class for a command-line name (``dsach``, ``dsac``, ``sac``)."""
-    if name not in ALGORITHMS:
-        raise ValueError(f"unknown algorithm {name!r}; expected one of {sorted(ALGORITHMS)}")
-    module, attr = ALGORITHMS[name]
-    return getattr(importlib.import_module(module), attr)
 
 
 def default_conf_file(algo: str) -> Path | None:

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from sb3_dsach.algorithms import ALGORITHMS
 from sb3_dsach.evaluation import (
     ENV_ID,
     HELD_OUT_SEED_BASE,
@@ -134,7 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--episodes", type=int, default=2)
     parser.add_argument("--out", required=True, help="output directory")
     parser.add_argument(
-        "--algo", choices=["dsach", "dsac", "dsac_lag", "sac"], default=None, help="default: detected"
+        "--algo", choices=sorted(ALGORITHMS), default=None, help="default: detected"
     )
     parser.add_argument("--no-reference-selection", action="store_true", help="no action preferences / bars")
     parser.add_argument("--seed-base", type=int, default=HELD_OUT_SEED_BASE)

@@ -2,7 +2,7 @@
 
 rl-zoo3 checks ``--algo`` against ``rl_zoo3.ALGOS`` when it parses its arguments, before any
 ``--gym-packages`` module is imported, so a plugin algorithm has to be in that table first.
-This module puts ``dsac``, ``dsach`` (and the Lagrangian baseline ``dsac_lag``) into rl-zoo3's tables (the algorithm table, which every
+This module puts ``dsac``, ``dsach`` (and the Lagrangian baseline ``dsaclag``) into rl-zoo3's tables (the algorithm table, which every
 rl-zoo3 module shares as one dict object, and the optuna sampler and converter tables of
 ``rl_zoo3.hyperparams_opt``) and then runs rl-zoo3's own ``train``/``enjoy``/``record_video``
 code, so every rl-zoo3 flag keeps its meaning (``--conf-file``, ``-n``, ``--seed``,
@@ -50,6 +50,7 @@ except ImportError as error:  # pragma: no cover - rl-zoo3 is the optional "zoo"
     ) from error
 
 import sb3_dsach  # noqa: F401  (registers multilane-v0)
+from sb3_dsach.algorithms import OWN_ALGORITHMS, algorithm_class
 from sb3_dsach.checkpoint import (
     AtomicCheckpointCallback,
     CheckpointError,
@@ -61,14 +62,12 @@ from sb3_dsach.checkpoint import (
 from sb3_dsach.loading import INFERENCE_LOAD_KWARGS
 from sb3_dsach.zoo_hyperparams import HYPERPARAMS_CONVERTER, HYPERPARAMS_SAMPLER
 
-#: rl-zoo3 name -> attribute of the ``sb3_dsach`` package
-ZOO_ALGOS: dict[str, str] = {"dsac": "DSAC", "dsach": "DSACH", "dsac_lag": "DSACLag"}
 COMMANDS = ("train", "enjoy", "record_video")
 CHECKPOINT_DIRNAME = "checkpoints"
 
 
 def _algorithm_classes() -> dict[str, type]:
-    return {name: getattr(sb3_dsach, attr) for name, attr in ZOO_ALGOS.items()}
+    return {name: algorithm_class(name) for name in OWN_ALGORITHMS}
 
 
 def _inference_loader(algo_class: type) -> type:

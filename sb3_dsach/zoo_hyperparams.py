@@ -88,12 +88,12 @@ def sample_dsach_params(
     return convert_dsach_params(raw)
 
 
-def convert_dsac_lag_params(sampled_params: dict[str, Any]) -> dict[str, Any]:
-    """Map raw trial values of :func:`sample_dsac_lag_params` to DSACLag arguments."""
+def convert_dsaclag_params(sampled_params: dict[str, Any]) -> dict[str, Any]:
+    """Map raw trial values of :func:`sample_dsaclag_params` to DSACLag arguments."""
     return convert_dsac_params(sampled_params)
 
 
-def sample_dsac_lag_params(
+def sample_dsaclag_params(
     trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict
 ) -> dict[str, Any]:
     """Sampler for DSACLag: the DSAC space plus the multiplier's ascent rate.
@@ -102,16 +102,16 @@ def sample_dsac_lag_params(
     """
     raw = _suggest_dsac(trial)
     raw["lagrangian_lr"] = trial.suggest_float("lagrangian_lr", 1e-3, 0.1, log=True)
-    return convert_dsac_lag_params(raw)
+    return convert_dsaclag_params(raw)
 
 
 HYPERPARAMS_SAMPLER = {
     "dsac": sample_dsac_params,
     "dsach": sample_dsach_params,
-    "dsac_lag": sample_dsac_lag_params,
+    "dsaclag": sample_dsaclag_params,
 }
 HYPERPARAMS_CONVERTER = {
     "dsac": convert_dsac_params,
     "dsach": convert_dsach_params,
-    "dsac_lag": convert_dsac_lag_params,
+    "dsaclag": convert_dsaclag_params,
 }

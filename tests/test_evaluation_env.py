@@ -143,14 +143,14 @@ def test_reference_selection_follows_the_critics_and_logs_preferences():
     assert all(r["pref_keep"] is None for r in off.records)
 
 
-@pytest.mark.parametrize("algo", ["dsach", "dsac", "dsac_lag", "sac"])
+@pytest.mark.parametrize("algo", ["dsach", "dsac", "dsaclag", "sac"])
 def test_saved_models_load_small_and_give_preference_values(tmp_path, algo):
     from stable_baselines3 import SAC
 
     from sb3_dsach import DSAC, DSACH, DSACLag
     from sb3_dsach.evaluation import detect_algo, load_model
 
-    cls = {"dsach": DSACH, "dsac": DSAC, "dsac_lag": DSACLag, "sac": SAC}[algo]
+    cls = {"dsach": DSACH, "dsac": DSAC, "dsaclag": DSACLag, "sac": SAC}[algo]
     model = cls("MlpPolicy", "multilane-v0", policy_kwargs={"net_arch": [16, 16]}, buffer_size=50_000, seed=0)
     model.save(tmp_path / "model.zip")
     assert detect_algo(tmp_path / "model.zip") == algo

@@ -2,7 +2,15 @@ import json
 
 import pytest
 
-from sb3_dsach.experiment import RunSpec, best_run, comparison_markdown, main, run_experiment, run_grid, summarise
+from sb3_dsach.experiment import (
+    RunSpec,
+    best_run,
+    comparison_markdown,
+    main,
+    run_experiment,
+    run_grid,
+    summarise,
+)
 
 TINY = ["learning_starts:50", "batch_size:32", "buffer_size:2000", "train_freq:10", "policy_kwargs:dict(net_arch=[32, 32])"]
 

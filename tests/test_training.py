@@ -182,7 +182,7 @@ def test_help_documents_the_options(capsys):
         assert option in text
 
 
-@pytest.mark.parametrize("algo", ["dsach", "dsac", "dsac_lag", "sac"])
+@pytest.mark.parametrize("algo", ["dsach", "dsac", "dsaclag", "sac"])
 def test_every_pendulum_config_builds_its_algorithm(algo):
     import gymnasium as gym
 

@@ -77,9 +77,9 @@ def test_register_patches_every_rl_zoo3_table():
 
     register_algorithms()
     for table in (rl_zoo3.ALGOS, rl_zoo3.train.ALGOS, rl_zoo3.enjoy.ALGOS, rl_zoo3.exp_manager.ALGOS):
-        assert table["dsach"] is DSACH and table["dsac"] is DSAC and table["dsac_lag"] is DSACLag
+        assert table["dsach"] is DSACH and table["dsac"] is DSAC and table["dsaclag"] is DSACLag
         assert table["sac"].__name__ == "SAC"  # rl-zoo3's own entries stay
-    for name in ("dsac", "dsach", "dsac_lag"):
+    for name in ("dsac", "dsach", "dsaclag"):
         assert name in rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER
         assert name in rl_zoo3.hyperparams_opt.HYPERPARAMS_CONVERTER
     register_algorithms(inference=True)
@@ -88,7 +88,7 @@ def test_register_patches_every_rl_zoo3_table():
     assert rl_zoo3.ALGOS["dsach"] is DSACH
 
 
-@pytest.mark.parametrize("algo", ["dsac", "dsach", "dsac_lag"])
+@pytest.mark.parametrize("algo", ["dsac", "dsach", "dsaclag"])
 def test_sampler_and_converter_agree_and_build_a_model(algo):
     import gymnasium as gym
 
@@ -107,7 +107,7 @@ def test_sampler_and_converter_agree_and_build_a_model(algo):
             assert 0.0 <= sampled["harmonic_rho"] <= 0.95 and 0.1 <= sampled["cost_weight"] <= 10
         else:
             assert "harmonic_rho" not in sampled
-        assert ("lagrangian_lr" in sampled) == (algo == "dsac_lag")
+        assert ("lagrangian_lr" in sampled) == (algo == "dsaclag")
         env = PendulumCostWrapper(gym.make("Pendulum-v1"))
         model = algorithm_class(algo)("MlpPolicy", env, buffer_size=10, device="cpu", **sampled)
         assert model.batch_size == sampled["batch_size"]

@@ -1,6 +1,6 @@
 # rl-zoo3 hyper-parameters for the Lagrangian baseline (sb3_dsach.DSACLag): DSAC-H's critics,
 # actor loss (alpha log pi - Q_r + lambda_L Q_c) / (1 + lambda_L), lambda_L by dual ascent.
-#   python -m sb3_dsach.zoo train --algo dsac_lag --env Pendulum-v1 --conf-file zoo_configs/dsac_lag.yml
+#   python -m sb3_dsach.zoo train --algo dsaclag --env Pendulum-v1 --conf-file zoo_configs/dsaclag.yml
 #
 # No multilane-v0 entry on purpose: DSACLag needs a cost budget per episode (cost_limit), and
 # multilane-v0's episode cost mixes per-step shaping costs (about 0.1-1 per step in normal
