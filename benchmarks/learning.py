@@ -14,6 +14,7 @@ Configurations (each algorithm at its package defaults otherwise):
 - ``dsac_sac_rates``: DSAC with SAC's update budget (lr 3e-4 everywhere, ``policy_delay=1``)
 - ``dsach_cost0``: DSACH on Pendulum with cost 0 everywhere
 - ``dsach_cost``: DSACH on Pendulum with ``PendulumCost(limit)``
+- ``dsach_cost0_sac_rates``, ``dsach_cost_sac_rates``: the same with SAC's update budget
 
 Usage::
 
@@ -36,7 +37,17 @@ from typing import Any
 import numpy as np
 
 RESULTS = Path(__file__).resolve().parent / "results" / "learning"
-CONFIGS = ("sac", "dsac", "dsac_lr3e-4", "dsac_sac_rates", "dsach_cost0", "dsach_cost")
+CONFIGS = (
+    "sac",
+    "dsac",
+    "dsac_lr3e-4",
+    "dsac_sac_rates",
+    "dsach_cost0",
+    "dsach_cost",
+    "dsach_cost0_sac_rates",
+    "dsach_cost_sac_rates",
+)
+SAC_RATES = dict(learning_rate=3e-4, actor_learning_rate=3e-4, alpha_learning_rate=3e-4, policy_delay=1)
 COMMON = dict(
     learning_starts=100, batch_size=256, train_freq=1, gradient_steps=1, buffer_size=1_000_000, device="cpu"
 )
@@ -51,7 +62,7 @@ def make_env(config: str, limit: float):
 
     from sb3_dsach.wrappers import CostWrapper, PendulumCost
 
-    cost_fn = _zero_cost if config == "dsach_cost0" else PendulumCost(limit)
+    cost_fn = _zero_cost if config.startswith("dsach_cost0") else PendulumCost(limit)
     return CostWrapper(gym.make("Pendulum-v1"), cost_fn)
 
 
@@ -70,9 +81,11 @@ def make_model(config: str, env, seed: int, net_arch: list[int] | None = None):
     if config == "dsac_lr3e-4":
         return DSAC("MlpPolicy", env, learning_rate=3e-4, **kwargs)
     if config == "dsac_sac_rates":  # SAC's update budget: lr 3e-4 everywhere, actor/alpha/targets every step
-        return DSAC("MlpPolicy", env, learning_rate=3e-4, policy_delay=1, **kwargs)
+        return DSAC("MlpPolicy", env, **SAC_RATES, **kwargs)
     if config in ("dsach_cost0", "dsach_cost"):
         return DSACH("MlpPolicy", env, **kwargs)
+    if config in ("dsach_cost0_sac_rates", "dsach_cost_sac_rates"):
+        return DSACH("MlpPolicy", env, **SAC_RATES, **kwargs)
     raise ValueError(f"unknown config {config!r}, expected one of {CONFIGS}")
 
 

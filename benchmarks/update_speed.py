@@ -15,7 +15,7 @@ Usage::
 
     python benchmarks/update_speed.py [--threads 2] [--rounds 7] [--steps 40]
 
-Writes ``benchmarks/results/update_speed.json``.
+Writes ``benchmarks/results/update_speed_<threads>threads.json``.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from stable_baselines3 import SAC
 from sb3_dsach import DSAC, DSACH
 from sb3_dsach.wrappers import CostWrapper, PendulumCost
 
-RESULTS = Path(__file__).resolve().parent / "results" / "update_speed.json"
+RESULTS_DIR = Path(__file__).resolve().parent / "results"
 NET = dict(net_arch=[256, 256, 256], activation_fn=th.nn.GELU)
 
 
@@ -140,8 +140,8 @@ def main() -> None:
     for part, sec in sorted(breakdown.items(), key=lambda kv: -kv[1]):
         lines.append(f"| {part} | {1e3 * sec:.2f} | {sec / breakdown['total']:.0%} |")
     print("\n".join(lines))
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(
+    RESULTS_DIR.mkdir(parents=True, exist_ok=True)
+    (RESULTS_DIR / f"update_speed_{args.threads}threads.json").write_text(
         json.dumps(
             {
                 "args": vars(args),
