@@ -28,6 +28,7 @@ demo: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/update_speed.py
 	$(PY) benchmarks/env_speed.py
+	$(PY) benchmarks/replay_speed.py
 
 lint: $(STAMP)
 	$(PY) -m ruff check sb3_dsach tests benchmarks
