@@ -51,12 +51,9 @@ class SumTree:
             raise ValueError(f"SumTree values must be finite and >= 0, got min {values.min()!r}")
         nodes = self.size + indices
         self.tree[nodes] = values  # numpy keeps the last write for duplicate indices
-        nodes = np.unique(nodes >> 1)
-        while nodes[0] >= 1:
+        for _ in range(self.depth):  # duplicates recompute the same parent: no np.unique needed
+            nodes >>= 1
             self.tree[nodes] = self.tree[2 * nodes] + self.tree[2 * nodes + 1]
-            if nodes[0] == 1:
-                break
-            nodes = np.unique(nodes >> 1)
 
     def find(self, prefix_sums: np.ndarray) -> np.ndarray:
         """Leaf index ``i`` with ``cumsum[i-1] <= s < cumsum[i]`` for each ``s`` in ``prefix_sums``.
@@ -68,14 +65,14 @@ class SumTree:
             raise ValueError("cannot sample from a SumTree whose total is 0")
         s = np.clip(np.asarray(prefix_sums, dtype=np.float64).reshape(-1), 0.0, np.nextafter(self.total, 0.0))
         nodes = np.ones(s.shape, dtype=np.int64)
+        tree = self.tree
         for _ in range(self.depth):
             left = 2 * nodes
-            left_sum = self.tree[left]
-            go_right = (s >= left_sum) & (self.tree[left + 1] > 0.0)
-            # a left subtree with sum 0 must not be entered (float round-off at the boundary)
-            go_right |= left_sum <= 0.0
-            s = np.where(go_right, s - left_sum, s)
-            nodes = np.where(go_right, left + 1, left)
+            left_sum = tree[left]
+            # go right past the left sum, but never into a zero-sum subtree (float round-off)
+            go_right = ((s >= left_sum) & (tree[left + 1] > 0.0)) | (left_sum <= 0.0)
+            s = s - left_sum * go_right
+            nodes = left + go_right
         return nodes - self.size
 
     def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
