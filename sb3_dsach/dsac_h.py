@@ -205,15 +205,17 @@ class DSACH(DSAC):
     ) -> dict[str, th.Tensor]:
         logs = super()._critic_log_values(losses, mean, std_bar)
         c_idx = self.policy.cost_members
-        q_c = (
-            mean[c_idx].max(dim=0).values
-            if self.cost_critic_choice == "max"
-            else mean[c_idx].min(dim=0).values
-        )
+        q_c = self._cost_q(mean[c_idx])
         logs.update(
             cost_critic_loss=losses[c_idx].sum(), q_cost=q_c.mean(), cost_critic_std=std_bar[c_idx].mean()
         )
         return logs
+
+    def _cost_q(self, cost_means: th.Tensor) -> th.Tensor:
+        """``Q_c`` from the cost twins' means ``(n_critics, batch)``, per ``cost_critic_choice``."""
+        if self.cost_critic_choice == "max":
+            return cost_means.max(dim=0).values
+        return cost_means.min(dim=0).values
 
     # ------------------------------------------------------------------ actor step
     def _actor_gradients(
@@ -234,10 +236,7 @@ class DSACH(DSAC):
         members_actions = th.cat([a_r.unsqueeze(0).expand(n, -1, -1), a_c.unsqueeze(0).expand(n, -1, -1)])
         mean_pi, _ = self.critic(obs, members_actions)
         q_r = mean_pi[self.policy.reward_members].min(dim=0).values
-        cost_means = mean_pi[self.policy.cost_members]
-        q_c = (
-            cost_means.max(dim=0).values if self.cost_critic_choice == "max" else cost_means.min(dim=0).values
-        )
+        q_c = self._cost_q(mean_pi[self.policy.cost_members])
         dq_r, dq_c = th.autograd.grad(q_c.mean() - q_r.mean(), [a_r, a_c])  # d(-mean Q_r)/da, d(mean Q_c)/da
 
         params = self._actor_params

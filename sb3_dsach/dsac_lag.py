@@ -178,12 +178,6 @@ class DSACLag(DSACH):
         super().train(gradient_steps, batch_size)
 
     # ------------------------------------------------------------------ actor step
-    def _cost_q(self, cost_means: th.Tensor) -> th.Tensor:
-        """``Q_c`` from the cost twins' means ``(n_critics, batch)``, per ``cost_critic_choice``."""
-        if self.cost_critic_choice == "max":
-            return cost_means.max(dim=0).values
-        return cost_means.min(dim=0).values
-
     def _actor_step(self, obs: th.Tensor, ent_coef: th.Tensor) -> dict[str, th.Tensor]:
         """``min E[(alpha log pi - Q_r + lambda_L Q_c) / (1 + lambda_L)]`` with the critics frozen."""
         actions_pi, log_prob = self.actor.action_log_prob(obs)
