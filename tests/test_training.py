@@ -197,6 +197,23 @@ def test_every_pendulum_config_builds_its_algorithm(algo):
     assert "cost" in info and model.batch_size == 256
 
 
+@pytest.mark.parametrize("algo", ["dsach", "dsac", "dsaclag", "sac"])
+def test_every_multilane_config_builds_its_algorithm_with_the_papers_update_ratio(algo):
+    import gymnasium as gym
+
+    from sb3_dsach.algorithms import algorithm_class
+    from sb3_dsach.prioritized import HierarchicalPrioritizedReplayBuffer
+
+    setup = prepare_hyperparams(read_hyperparams(REPO / "zoo_configs" / f"{algo}.yml", "multilane-v0"))
+    assert setup.n_timesteps == 4_000_000 and setup.env_kwargs == {}
+    model = algorithm_class(algo)(env=gym.make("multilane-v0"), device="cpu", **{**setup.algo_kwargs, "buffer_size": 10})
+    assert (model.train_freq.frequency, model.gradient_steps, model.batch_size) == (20, 1, 256)
+    if algo != "sac":
+        assert isinstance(model.replay_buffer, HierarchicalPrioritizedReplayBuffer)
+    if algo == "dsaclag":
+        assert model.cost_limit == 100.0 and model.lagrangian.value == 0.0
+
+
 def test_paper_config_maps_to_constructor_arguments():
     from torch import nn
 
