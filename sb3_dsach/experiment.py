@@ -194,7 +194,7 @@ def comparison_markdown(specs: Sequence[RunSpec], metrics: dict[str, dict[str, A
             f"{table[k]['mean']:.3g} [{table[k]['min']:.3g}, {table[k]['max']:.3g}]" if k in table else "-"
             for k, _ in TABLE_METRICS
         ]
-        lines.append(f"| **{algo}** ({n} seeds) | " + " | ".join(cells) + " |")
+        lines.append(f"| **{algo}** ({n} seed{'s' if n != 1 else ''}) | " + " | ".join(cells) + " |")
     for spec in specs:
         row = metrics[spec.name]
         cells = ["-" if row.get(k) is None else f"{row[k]:.3g}" for k, _ in TABLE_METRICS]
