@@ -7,7 +7,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import torch as th
-from gymnasium import spaces
 from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer
 from stable_baselines3.common.type_aliases import TensorDict
 from stable_baselines3.common.vec_env import VecNormalize
@@ -77,40 +76,25 @@ def costs_from_infos(infos: list[dict[str, Any]], n_envs: int) -> np.ndarray:
     return costs
 
 
-class CostReplayBuffer(ReplayBuffer):
-    """SB3 ``ReplayBuffer`` that also stores ``info["cost"]``; samples have ``.costs`` of shape (batch, 1).
+class _CostStorage:
+    """Mixin for SB3 replay buffers: a ``costs`` array filled from ``info["cost"]`` in ``add``.
 
-    Same arguments as :class:`stable_baselines3.common.buffers.ReplayBuffer`. Costs are not
-    normalised by ``VecNormalize``. Saved and loaded with ``save_replay_buffer``/``load_replay_buffer``.
+    It takes the arguments of the SB3 buffer it is mixed into.
     """
 
     costs: np.ndarray
+    buffer_size: int
+    n_envs: int
+    pos: int
 
-    def __init__(
-        self,
-        buffer_size: int,
-        observation_space: spaces.Space,
-        action_space: spaces.Space,
-        device: th.device | str = "auto",
-        n_envs: int = 1,
-        optimize_memory_usage: bool = False,
-        handle_timeout_termination: bool = True,
-    ):
-        super().__init__(
-            buffer_size,
-            observation_space,
-            action_space,
-            device=device,
-            n_envs=n_envs,
-            optimize_memory_usage=optimize_memory_usage,
-            handle_timeout_termination=handle_timeout_termination,
-        )
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
         self.costs = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
 
     def add(
         self,
-        obs: np.ndarray,
-        next_obs: np.ndarray,
+        obs: Any,
+        next_obs: Any,
         action: np.ndarray,
         reward: np.ndarray,
         done: np.ndarray,
@@ -118,12 +102,26 @@ class CostReplayBuffer(ReplayBuffer):
     ) -> None:
         costs = costs_from_infos(infos, self.n_envs)  # validate before anything is written
         self.costs[self.pos] = costs
-        super().add(obs, next_obs, action, reward, done, infos)
+        super().add(obs, next_obs, action, reward, done, infos)  # type: ignore[misc]
+
+
+class CostReplayBuffer(_CostStorage, ReplayBuffer):
+    """SB3 ``ReplayBuffer`` that also stores ``info["cost"]``; samples have ``.costs`` of shape (batch, 1).
+
+    Same arguments as :class:`stable_baselines3.common.buffers.ReplayBuffer`. Costs are not
+    normalised by ``VecNormalize``. Saved and loaded with ``save_replay_buffer``/``load_replay_buffer``.
+    """
 
     def _get_samples(
         self, batch_inds: np.ndarray, env: VecNormalize | None = None
     ) -> CostReplayBufferSamples:  # type: ignore[override]
         env_indices = np.random.randint(0, high=self.n_envs, size=(len(batch_inds),))
+        return self._samples_at(batch_inds, env_indices, env)
+
+    def _samples_at(
+        self, batch_inds: np.ndarray, env_indices: np.ndarray, env: VecNormalize | None = None
+    ) -> CostReplayBufferSamples:
+        """The transitions stored at ``(batch_inds, env_indices)``."""
         if self.optimize_memory_usage:
             next_obs = self._normalize_obs(
                 self.observations[(batch_inds + 1) % self.buffer_size, env_indices, :], env
@@ -143,44 +141,8 @@ class CostReplayBuffer(ReplayBuffer):
         return CostReplayBufferSamples(*tuple(map(self.to_torch, data)))
 
 
-class CostDictReplayBuffer(DictReplayBuffer):
+class CostDictReplayBuffer(_CostStorage, DictReplayBuffer):
     """SB3 ``DictReplayBuffer`` (``Dict`` observations) that also stores ``info["cost"]``."""
-
-    costs: np.ndarray
-
-    def __init__(
-        self,
-        buffer_size: int,
-        observation_space: spaces.Dict,
-        action_space: spaces.Space,
-        device: th.device | str = "auto",
-        n_envs: int = 1,
-        optimize_memory_usage: bool = False,
-        handle_timeout_termination: bool = True,
-    ):
-        super().__init__(
-            buffer_size,
-            observation_space,
-            action_space,
-            device=device,
-            n_envs=n_envs,
-            optimize_memory_usage=optimize_memory_usage,
-            handle_timeout_termination=handle_timeout_termination,
-        )
-        self.costs = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
-
-    def add(  # type: ignore[override]
-        self,
-        obs: dict[str, np.ndarray],
-        next_obs: dict[str, np.ndarray],
-        action: np.ndarray,
-        reward: np.ndarray,
-        done: np.ndarray,
-        infos: list[dict[str, Any]],
-    ) -> None:
-        costs = costs_from_infos(infos, self.n_envs)
-        self.costs[self.pos] = costs
-        super().add(obs, next_obs, action, reward, done, infos)
 
     def _get_samples(
         self, batch_inds: np.ndarray, env: VecNormalize | None = None

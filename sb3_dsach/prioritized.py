@@ -192,26 +192,13 @@ class HierarchicalPrioritizedReplayBuffer(CostReplayBuffer):
         weights = (n_stored * probabilities) ** (-self.importance_exponent)
         weights /= weights.max()
         batch_inds, env_inds = np.divmod(slots, self.n_envs)
-        return self._gather(batch_inds, env_inds, weights, slots, env)
-
-    def _gather(
-        self,
-        batch_inds: np.ndarray,
-        env_inds: np.ndarray,
-        weights: np.ndarray,
-        slots: np.ndarray,
-        env: VecNormalize | None,
-    ) -> PrioritizedReplayBufferSamples:
-        data = (
-            self._normalize_obs(self.observations[batch_inds, env_inds, :], env),
-            self.actions[batch_inds, env_inds, :],
-            self._normalize_obs(self.next_observations[batch_inds, env_inds, :], env),
-            (self.dones[batch_inds, env_inds] * (1 - self.timeouts[batch_inds, env_inds])).reshape(-1, 1),
-            self._normalize_reward(self.rewards[batch_inds, env_inds].reshape(-1, 1), env),
-            self.costs[batch_inds, env_inds].reshape(-1, 1),
-            weights.reshape(-1, 1).astype(np.float32),
+        batch = self._samples_at(batch_inds, env_inds, env)
+        return PrioritizedReplayBufferSamples(
+            *batch[:6],
+            weights=self.to_torch(weights.reshape(-1, 1).astype(np.float32)),
+            indices=slots,
+            discounts=batch.discounts,
         )
-        return PrioritizedReplayBufferSamples(*tuple(map(self.to_torch, data)), indices=slots)
 
     # -------------------------------------------------------------- priorities
     def update_priorities(self, indices: np.ndarray, td_errors_squared: np.ndarray | th.Tensor) -> None:
