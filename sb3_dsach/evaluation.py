@@ -583,9 +583,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="keep the env's reference (no action preferences)",
     )
     parser.add_argument(
-        "--algo", choices=sorted(ALGORITHMS), default=None, help="default: detected"
-    )
-    parser.add_argument(
         "--selection-period", type=int, default=10, help="steps between reference choices (10 = 1 s)"
     )
     parser.add_argument(
@@ -594,6 +591,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--cost-weight", type=float, default=None, help="lambda in Q_r - lambda Q_c (default: model's)"
     )
+    add_model_run_arguments(parser)
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return parser
+
+
+def add_model_run_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options shared by ``evaluate`` and ``record``: the model's algorithm, the scenarios, the CPU."""
+    parser.add_argument("--algo", choices=sorted(ALGORITHMS), default=None, help="default: detected")
     parser.add_argument("--seed-base", type=int, default=HELD_OUT_SEED_BASE, help="first scenario seed")
     parser.add_argument(
         "--max-steps", type=int, default=None, help="cap on steps per episode (counts as time-out)"
@@ -608,8 +613,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="torch CPU threads (default 1: fastest for one observation at a time)",
     )
     parser.add_argument("--device", default="auto")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:

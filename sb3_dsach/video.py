@@ -12,17 +12,15 @@ from __future__ import annotations
 
 import argparse
 import glob
-import json
 import os
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from sb3_dsach.algorithms import ALGORITHMS
 from sb3_dsach.evaluation import (
     ENV_ID,
-    HELD_OUT_SEED_BASE,
+    add_model_run_arguments,
     compute_metrics,
     episode_outcome,
     evaluation_config,
@@ -134,23 +132,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("model", help="saved model (.zip)")
     parser.add_argument("--episodes", type=int, default=2)
     parser.add_argument("--out", required=True, help="output directory")
-    parser.add_argument(
-        "--algo", choices=sorted(ALGORITHMS), default=None, help="default: detected"
-    )
     parser.add_argument("--no-reference-selection", action="store_true", help="no action preferences / bars")
-    parser.add_argument("--seed-base", type=int, default=HELD_OUT_SEED_BASE)
-    parser.add_argument("--max-steps", type=int, default=None, help="cap on steps per episode")
     parser.add_argument("--frame-every", type=int, default=100, help="save every N-th frame as PNG")
-    parser.add_argument(
-        "--env-config", type=json.loads, default=None, help="JSON dict of env config overrides"
-    )
-    parser.add_argument(
-        "--threads",
-        type=int,
-        default=1,
-        help="torch CPU threads (default 1: fastest for one observation at a time)",
-    )
-    parser.add_argument("--device", default="auto")
+    add_model_run_arguments(parser)
     return parser
 
 
