@@ -310,8 +310,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             conf_file=os.path.join(args.conf_dir, f"{algo}.yml") if args.conf_dir else None,
             hyperparams=list(args.hyperparams),
         )
+        for seed in args.seeds  # seed-major: a grid cut short still has every algorithm's first seed
         for algo in args.algos
-        for seed in args.seeds
     ]
     report = run_experiment(
         specs, args.out, episodes=args.episodes, workers=args.workers, ray_address=args.ray_address,

@@ -264,7 +264,8 @@ def test_arrival_ends_the_episode_without_penalty(env):
     length = env.config["route_length"]
     env.place_scene(ego={"x": length - 0.5, "y": LANE1_Y, "u": 10.0})
     _, _, terminated, truncated, info = env.step(np.zeros(2, dtype=np.float32))
-    assert info["arrived"] and terminated and not truncated
+    # the road goes on past the arrival line: the episode is truncated (bootstrapped), not terminated
+    assert info["arrived"] and truncated and not terminated
     assert not info["crashed"] and not info["out_of_area"]
     assert info["cost_terms"]["collision"] == 0.0 and info["cost_terms"]["out_of_area"] == 0.0
     assert info["cost"] < 5.0
@@ -279,3 +280,18 @@ def test_time_limit_truncates():
         _, _, terminated, truncated, _ = e.step(np.zeros(2, dtype=np.float32))
         assert not terminated
         assert truncated == (k == 9)
+
+
+def test_arrival_can_be_terminal_as_in_the_spec():
+    env = gym.make("multilane-v0", config={"junctions": 0, "arrival_terminates": True}).unwrapped
+    env.reset(seed=0)
+    length = env.config["route_length"]
+    env.place_scene(ego={"x": length - 0.5, "y": LANE1_Y, "u": 10.0})
+    _, _, terminated, truncated, info = env.step(np.zeros(2, dtype=np.float32))
+    assert info["arrived"] and terminated and not truncated
+    env.close()
+
+
+def test_arrival_terminates_must_be_a_bool():
+    with pytest.raises(ValueError, match="arrival_terminates"):
+        gym.make("multilane-v0", config={"arrival_terminates": "yes"}).reset(seed=0)

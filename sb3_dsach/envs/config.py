@@ -70,6 +70,11 @@ MULTILANE_DEFAULTS: dict[str, Any] = {
     "lanes_per_direction": 3,
     "lane_width": 3.75,  # [m]
     "route_length": 400.0,  # [m] from the ego's start to the arrival line
+    # Arrival ends the episode as a *truncation* (the road goes on; bootstrap from the last
+    # state), not a termination: with the per-step r_live > 0 and no route end in the
+    # observation, a terminal arrival would cost the continuing value r / (1 - gamma) and
+    # teach the agent to wait (docs/results.md). True restores ENVIRONMENT.md's terminal arrival.
+    "arrival_terminates": False,
     # junctions (crossing 6-lane roads)
     "junctions": 1,  # count on the route; 0 disables junctions
     "first_junction_range": [100.0, 250.0],  # [m] distance of the first junction from the start
@@ -234,8 +239,9 @@ def validate_config(config: dict[str, Any]) -> None:
                 f"{n_j} junctions (first at up to {first[1]} m, spacing up to {spacing[1]} m) do not fit "
                 f"on config['route_length'] = {route!r} m; lengthen the route or lower config['junctions']"
             )
-    if not isinstance(config["crossing_traffic"], bool):
-        raise ValueError(f"config['crossing_traffic'] must be a bool, got {config['crossing_traffic']!r}")
+    for key in ("crossing_traffic", "arrival_terminates"):
+        if not isinstance(config[key], bool):
+            raise ValueError(f"config[{key!r}] must be a bool, got {config[key]!r}")
     _range(config, "crossing_flow_range", 0.0, 3600.0 / float(config["min_time_headway"]))
     _positive(config, "crossing_road_length")
     if float(config["crossing_road_length"]) < 2 * road_half:

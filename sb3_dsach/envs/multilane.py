@@ -195,8 +195,9 @@ class MultiLaneEnv(AbstractEnv):
         if self._redraw_p > 0.0 and self.np_random.random() < self._redraw_p:
             self.ref_lane = self._draw_reference_lane()
         obs, info = self._evaluate(self.a_x - self.a_x_prev, self.delta - self.delta_prev, 1.0)
-        terminated = info["crashed"] or info["out_of_area"] or info["arrived"]
-        truncated = (not terminated) and self.time >= float(self.config["duration"]) - 1e-9
+        arrived = info["arrived"]
+        terminated = info["crashed"] or info["out_of_area"] or (arrived and bool(self.config["arrival_terminates"]))
+        truncated = (not terminated) and (arrived or self.time >= float(self.config["duration"]) - 1e-9)
         self.done = terminated or truncated
         if self.render_mode == "human":
             self.render()
