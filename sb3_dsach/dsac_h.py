@@ -16,7 +16,7 @@ from sb3_dsach.buffers import CostDictReplayBuffer, CostReplayBuffer
 from sb3_dsach.distributional import sample_return, select_target_twin
 from sb3_dsach.dsac import DSAC
 from sb3_dsach.harmonic import solve_harmonic
-from sb3_dsach.policies import DSACHMultiInputPolicy, DSACHPolicy
+from sb3_dsach.policies import DSACHMultiInputPolicy, DSACHPolicy, pessimistic_cost
 
 __all__ = ["DSACH"]
 
@@ -167,6 +167,7 @@ class DSACH(DSAC):
             dict_obs = isinstance(self.observation_space, spaces.Dict)
             self.replay_buffer_class = CostDictReplayBuffer if dict_obs else CostReplayBuffer
         super()._setup_model()
+        self.policy.cost_critic_choice = self.cost_critic_choice  # Q_c outside training agrees with _cost_q
 
     # ------------------------------------------------------------------ critic step
     def _critic_targets(
@@ -213,9 +214,7 @@ class DSACH(DSAC):
 
     def _cost_q(self, cost_means: th.Tensor) -> th.Tensor:
         """``Q_c`` from the cost twins' means ``(n_critics, batch)``, per ``cost_critic_choice``."""
-        if self.cost_critic_choice == "max":
-            return cost_means.max(dim=0).values
-        return cost_means.min(dim=0).values
+        return pessimistic_cost(cost_means, self.cost_critic_choice)
 
     # ------------------------------------------------------------------ actor step
     def _actor_gradients(

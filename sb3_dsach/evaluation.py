@@ -570,7 +570,7 @@ def build_parser() -> argparse.ArgumentParser:
             f"(seeds {HELD_OUT_SEED_BASE} + i) and write DIR/metrics.json and DIR/steps.csv."
         ),
     )
-    parser.add_argument("model", help="saved model (.zip)")
+    parser.add_argument("model", nargs="?", help="saved model (.zip); or --pretrained")
     parser.add_argument("--episodes", type=int, default=50, help="number of held-out scenarios (default 50)")
     parser.add_argument("--out", required=True, help="output directory")
     parser.add_argument(
@@ -598,6 +598,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def add_model_run_arguments(parser: argparse.ArgumentParser) -> None:
     """Options shared by ``evaluate`` and ``record``: the model's algorithm, the scenarios, the CPU."""
+    parser.add_argument(
+        "--pretrained", action="store_true", help="run the DSAC-H agent shipped in sb3_dsach/pretrained/"
+    )
     parser.add_argument("--algo", choices=sorted(ALGORITHMS), default=None, help="default: detected")
     parser.add_argument("--seed-base", type=int, default=HELD_OUT_SEED_BASE, help="first scenario seed")
     parser.add_argument(
@@ -615,9 +618,23 @@ def add_model_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--device", default="auto")
 
 
+def model_from_args(args: argparse.Namespace, parser: argparse.ArgumentParser) -> tuple[Any, str]:
+    """The model that ``evaluate`` / ``record`` run (a file or ``--pretrained``) and its name."""
+    if args.pretrained == (args.model is not None):
+        parser.error("give either a model file or --pretrained (exactly one)")
+    if args.pretrained:
+        from sb3_dsach.pretrained import load_pretrained, pretrained_path
+
+        if args.algo not in (None, "dsach"):
+            parser.error(f"--pretrained is a dsach model, got --algo {args.algo}")
+        return load_pretrained(args.device), os.fspath(pretrained_path())
+    return load_model(args.model, args.algo, args.device), os.fspath(args.model)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m sb3_dsach evaluate``."""
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
     import torch
 
     torch.set_num_threads(args.threads)  # more threads only add OpenMP overhead for batch-1 inference
@@ -628,7 +645,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
     if args.env_config is not None and not isinstance(args.env_config, dict):
         raise SystemExit(f"--env-config must be a JSON object, got {args.env_config!r}")
-    model = load_model(args.model, args.algo, args.device)
+    model, model_name = model_from_args(args, parser)
     config = evaluation_config(args.long_route, args.env_config)
     start = time.time()
     result = evaluate_policy_scenarios(
@@ -644,7 +661,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         progress=not args.no_progress,
     )
     extra = {
-        "model": os.fspath(args.model),
+        "model": model_name,
         "algo": algorithm_name(model),
         "seeds": [held_out_seeds(args.episodes, args.seed_base)[0], args.seed_base + args.episodes - 1],
         "reference_selection": not args.no_reference_selection,
@@ -652,7 +669,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "wall_time_s": round(time.time() - start, 2),
     }
     paths = write_results(result, args.out, extra)
-    print(f"Evaluation of {args.model} on {args.episodes} held-out scenarios:")
+    print(f"Evaluation of {model_name} on {args.episodes} held-out scenarios:")
     print(format_metrics(result.metrics))
     print(f"wrote {paths['metrics']} and {paths['steps']}")
     return 0

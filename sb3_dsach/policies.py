@@ -34,6 +34,7 @@ __all__ = [
     "DSACMultiInputPolicy",
     "DSACPolicy",
     "DistributionalCritic",
+    "pessimistic_cost",
     "EnsembleMLP",
     "MlpPolicy",
     "MultiInputPolicy",
@@ -332,10 +333,21 @@ class DSACPolicy(BasePolicy):
         self.training = mode
 
 
+def pessimistic_cost(cost_means: th.Tensor, choice: str = "max") -> th.Tensor:
+    """``Q_c`` from the cost twins' means ``(n_critics, batch)``: their max (``"max"``) or min (``"min"``)."""
+    if choice == "max":
+        return cost_means.max(dim=0).values
+    if choice == "min":
+        return cost_means.min(dim=0).values
+    raise ValueError(f"cost critic choice must be 'max' or 'min', got {choice!r}")
+
+
 class DSACHPolicy(DSACPolicy):
     """DSAC policy plus twin distributional cost critics (ensemble members ``n_critics ..``)."""
 
     n_objectives: ClassVar[int] = 2
+    #: which cost twin ``cost_value`` takes; the algorithm sets it from its ``cost_critic_choice``
+    cost_critic_choice: str = "max"
 
     @property
     def cost_members(self) -> slice:
@@ -343,9 +355,9 @@ class DSACHPolicy(DSACPolicy):
         return slice(self.n_critics, 2 * self.n_critics)
 
     def cost_value(self, obs: PyTorchObs, actions: th.Tensor) -> th.Tensor:
-        """``Q_c(s, a)``: maximum over the cost twins of the mean (pessimistic), shape ``(batch,)``."""
+        """``Q_c(s, a)`` over the cost twins' means per ``cost_critic_choice`` (max: pessimistic), shape ``(batch,)``."""
         mean, _ = self.critic(obs, actions)
-        return mean[self.cost_members].max(dim=0).values
+        return pessimistic_cost(mean[self.cost_members], self.cost_critic_choice)
 
 
 class DSACMultiInputPolicy(DSACPolicy):

@@ -25,7 +25,7 @@ from sb3_dsach.evaluation import (
     episode_outcome,
     evaluation_config,
     held_out_seeds,
-    load_model,
+    model_from_args,
     rollout_episode,
 )
 from sb3_dsach.reference_selection import ReferenceSelector
@@ -129,7 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="python -m sb3_dsach record",
         description="Record mp4 videos (and PNG frames) of a saved model on held-out multilane-v0 scenarios.",
     )
-    parser.add_argument("model", help="saved model (.zip)")
+    parser.add_argument("model", nargs="?", help="saved model (.zip); or --pretrained")
     parser.add_argument("--episodes", type=int, default=2)
     parser.add_argument("--out", required=True, help="output directory")
     parser.add_argument("--no-reference-selection", action="store_true", help="no action preferences / bars")
@@ -140,11 +140,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m sb3_dsach record``."""
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
     import torch
 
     torch.set_num_threads(args.threads)  # more threads only add OpenMP overhead for batch-1 inference
-    model = load_model(args.model, args.algo, args.device)
+    model, _ = model_from_args(args, parser)
     result = record_videos(
         model,
         args.out,

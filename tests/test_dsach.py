@@ -227,3 +227,22 @@ def test_multi_input_policy_learns_with_dict_observations() -> None:
     model.learn(70)
     assert type(model.replay_buffer).__name__ == "CostDictReplayBuffer"
     assert model._n_updates > 0
+
+
+def test_cost_value_follows_cost_critic_choice_also_after_load(tmp_path) -> None:
+    model = DSACH("MlpPolicy", cost_env(), seed=3, cost_critic_choice="min", **SMALL)
+    obs, actions = th.randn(7, 3), th.rand(7, 1) * 2 - 1
+    mean, _ = model.critic(obs, actions)
+    assert not th.equal(mean[2], mean[3])  # the twins differ, so min and max differ
+    th.testing.assert_close(model.policy.cost_value(obs, actions), mean[2:].min(dim=0).values)
+    model.save(tmp_path / "dsach_min")
+    loaded = DSACH.load(tmp_path / "dsach_min", device="cpu")
+    assert loaded.policy.cost_critic_choice == "min"
+    th.testing.assert_close(loaded.policy.cost_value(obs, actions), mean[2:].min(dim=0).values)
+
+
+def test_pessimistic_cost_rejects_an_unknown_choice() -> None:
+    from sb3_dsach.policies import pessimistic_cost
+
+    with pytest.raises(ValueError, match="'mean'"):
+        pessimistic_cost(th.zeros(2, 3), "mean")

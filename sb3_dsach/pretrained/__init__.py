@@ -1,0 +1,102 @@
+"""The trained DSAC-H agent shipped with the package (``sb3_dsach/pretrained/``).
+
+``load_pretrained()`` returns it ready to act; ``python -m sb3_dsach evaluate --pretrained``
+and ``python -m sb3_dsach record --pretrained`` run it on held-out scenarios. The model card
+(:func:`pretrained_card`) says how it was trained: config, seed, budget, command, and its
+evaluation on 50 held-out scenarios.
+
+The file is an SB3 ``.zip`` made small by :func:`sb3_dsach.pretrained.export.export_model`:
+no replay buffer, empty optimizer states, and no target networks (they are rebuilt as copies
+of the online networks on load, which is exact for acting and a sensible start for further
+training).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import torch
+
+__all__ = ["CARD_FILE", "MODEL_FILE", "PRETRAINED_DIR", "TARGET_PREFIXES", "load_pretrained", "pretrained_card", "pretrained_path"]
+
+#: the shipped model and its card, next to this file
+MODEL_FILE = "dsach_multilane.zip"
+CARD_FILE = "dsach_multilane.json"
+#: policy state-dict prefixes that the export drops and the loader rebuilds from the online networks
+TARGET_PREFIXES = {"critic_target.": "critic.", "actor_target.": "actor."}
+
+PRETRAINED_DIR = Path(__file__).resolve().parent
+
+
+def pretrained_path() -> Path:
+    """Path of the shipped model ``.zip``; a clear error if the installation lacks it."""
+    path = PRETRAINED_DIR / MODEL_FILE
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"the pretrained model {path} is missing: this installation of sb3_dsach was built without "
+            "its package data (reinstall it with `pip install .` from a checkout)"
+        )
+    return path
+
+
+def pretrained_card() -> dict[str, Any]:
+    """The model card: algorithm, env, seed, config, budget, command and held-out metrics."""
+    path = PRETRAINED_DIR / CARD_FILE
+    if not path.is_file():
+        raise FileNotFoundError(f"the pretrained model card {path} is missing")
+    return json.loads(path.read_text())
+
+
+def sha256_of(path: str | Path) -> str:
+    """Hex sha256 of a file (the card records the model file's)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def restore_targets(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """Add the target networks' entries to a policy state dict as copies of the online ones."""
+    state = dict(state)
+    for target, online in TARGET_PREFIXES.items():
+        if any(k.startswith(target) for k in state):
+            continue  # the file still has its targets
+        for key in [k for k in state if k.startswith(online)]:
+            state[target + key[len(online) :]] = state[key].clone()
+    return state
+
+
+def full_model_bytes(path: str | Path) -> io.BytesIO:
+    """The shipped zip with its target networks restored: a regular SB3 model file, in memory."""
+    out = io.BytesIO()
+    try:
+        with zipfile.ZipFile(path) as src, zipfile.ZipFile(out, "w") as dst:
+            for item in src.infolist():
+                blob = src.read(item.filename)
+                if item.filename == "policy.pth":
+                    state = torch.load(io.BytesIO(blob), map_location="cpu", weights_only=True)
+                    buffer = io.BytesIO()
+                    torch.save(restore_targets(state), buffer)
+                    blob = buffer.getvalue()
+                dst.writestr(item.filename, blob)
+    except (OSError, KeyError, zipfile.BadZipFile, RuntimeError) as exc:
+        raise ValueError(f"{path} is not a readable sb3_dsach model file ({exc})") from exc
+    out.seek(0)
+    return out
+
+
+def load_pretrained(device: str = "auto", check_hash: bool = True) -> Any:
+    """Load the shipped DSAC-H agent for acting (1-transition replay buffer).
+
+    :param device: torch device
+    :param check_hash: compare the file's sha256 with the card's (a corrupt file is an error)
+    """
+    from sb3_dsach.evaluation import load_model
+
+    path = pretrained_path()
+    card = pretrained_card()
+    if check_hash and card.get("sha256") != sha256_of(path):
+        raise ValueError(f"{path} does not match the sha256 in {CARD_FILE}: the file is corrupt or was replaced")
+    return load_model(full_model_bytes(path), card.get("algo", "dsach"), device)
