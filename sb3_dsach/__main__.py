@@ -16,13 +16,14 @@ COMMANDS = {
     "plot": ("sb3_dsach.plots", "figures: `plot curves RUN_DIR...` or `plot stats EVAL_DIR`"),
     "record": ("sb3_dsach.video", "mp4 videos of a saved model with the action-preference bars"),
     "demo": ("sb3_dsach.demo", "short end-to-end run: train, evaluate, plot, record"),
+    "critic-accuracy": ("sb3_dsach.critic_accuracy", "a model's Q_r / Q_c against the discounted reward and cost that followed"),
     "experiment": ("sb3_dsach.experiment", "algorithm x seed grid (process pool or Ray), evaluation, comparison"),
 }
 
 
 def usage() -> str:
     lines = ["usage: python -m sb3_dsach <command> [options]", "", "commands:"]
-    lines += [f"  {name:<10} {help_}" for name, (_, help_) in COMMANDS.items()]
+    lines += [f"  {name:<16} {help_}" for name, (_, help_) in COMMANDS.items()]
     lines += ["", "`python -m sb3_dsach <command> --help` lists a command's options."]
     return "\n".join(lines)
 

@@ -1,0 +1,41 @@
+"""Critic accuracy: discounted targets by hand, error summaries, and a run on a real model."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from sb3_dsach import DSACH
+from sb3_dsach.__main__ import main
+from sb3_dsach.critic_accuracy import critic_accuracy, discounted_to_go, summarise_errors
+
+
+def test_discounted_to_go_by_hand():
+    np.testing.assert_allclose(discounted_to_go(np.array([1.0, 2.0, 3.0]), 0.5), [1 + 1 + 0.75, 2 + 1.5, 3.0])
+    np.testing.assert_allclose(discounted_to_go(np.array([1.0, 1.0]), 0.5, tail=8.0), [1 + 0.5 + 2.0, 1 + 4.0])
+    with pytest.raises(ValueError, match="1.5"):
+        discounted_to_go(np.ones(2), 1.5)
+
+
+def test_summarise_errors():
+    s = summarise_errors(np.array([1.0, 2.0, 3.0]), np.array([0.0, 1.0, 2.0]))
+    assert s["bias"] == pytest.approx(1.0) and s["rmse"] == pytest.approx(1.0)
+    assert s["correlation"] == pytest.approx(1.0) and s["n"] == 3
+    with pytest.raises(ValueError, match="equal non-empty"):
+        summarise_errors(np.ones(2), np.ones(3))
+
+
+def test_critic_accuracy_runs_on_a_model_and_from_the_command_line(tmp_path):
+    model = DSACH("MlpPolicy", "multilane-v0", policy_kwargs={"net_arch": [16, 16]}, buffer_size=100, seed=0)
+    result = critic_accuracy(model, [10_000_000, 10_000_001], min_horizon=5, max_steps=40)
+    assert result["reward"]["n"] > 0 and result["cost"]["n"] == result["reward"]["n"]
+    assert {e["end"] for e in result["episodes"]} <= {"terminated", "arrival", "time-out"}
+    assert all(e["steps"] <= 40 for e in result["episodes"])
+    model.save(tmp_path / "m.zip")
+    out = tmp_path / "acc.json"
+    argv = ["critic-accuracy", str(tmp_path / "m.zip"), "--episodes", "1", "--max-steps", "30", "--min-horizon", "5",
+            "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    assert json.loads(out.read_text())["cost"]["n"] >= 1
