@@ -25,12 +25,15 @@ from typing import Union
 import numpy as np
 
 __all__ = [
+    "DIAGNOSTICS",
     "STAT_FIGURES",
     "group_curves",
     "main",
     "plot_statistics",
     "plot_training_curves",
+    "plot_training_diagnostics",
     "read_eval_curve",
+    "read_progress",
 ]
 
 PathLike = Union[str, os.PathLike]
@@ -193,6 +196,111 @@ def plot_training_curves(
     return out
 
 
+# --------------------------------------------------------------------------- training diagnostics
+
+#: ``progress.csv`` columns of the diagnostics figure, with their panel titles
+DIAGNOSTICS = (
+    ("train/grad_cosine", "cos(g_r, g_c)"),
+    ("train/conflict_fraction", "fraction of actor steps in conflict"),
+    ("train/harmonic_w", "dual weight w*"),
+    ("train/q_reward", "Q_r (batch mean)"),
+    ("train/q_cost", "Q_c (batch mean)"),
+    ("train/lagrange_multiplier", "Lagrange multiplier (DSACLag)"),
+)
+
+
+def read_progress(path: PathLike, keys: Sequence[str]) -> dict[str, np.ndarray]:
+    """The given columns of an SB3 ``progress.csv`` against ``time/total_timesteps``.
+
+    Returns ``{key: array of shape (2, n)}`` (steps, values; the rows where the key is logged)
+    for the keys present in the file.
+    """
+    path = os.fspath(path)
+    if os.path.isdir(path):
+        path = os.path.join(path, "progress.csv")
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"no progress.csv at {path!r} (SB3's csv logger writes it)")
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows or "time/total_timesteps" not in rows[0]:
+        raise ValueError(f"{path!r} has no time/total_timesteps column")
+    out: dict[str, np.ndarray] = {}
+    for key in keys:
+        if key not in rows[0]:
+            continue
+        pairs = [
+            (float(r["time/total_timesteps"]), float(r[key]))
+            for r in rows
+            if r.get(key) not in (None, "") and r.get("time/total_timesteps") not in (None, "")
+        ]
+        if pairs:
+            out[key] = np.array(pairs, dtype=float).T
+    return out
+
+
+def _smooth(steps: np.ndarray, values: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """Bin means of ``values`` on ``grid`` bins (NaN where a bin is empty)."""
+    idx = np.digitize(steps, grid) - 1
+    out = np.full(len(grid) - 1, np.nan)
+    for i in range(len(grid) - 1):
+        sel = values[idx == i]
+        if sel.size:
+            out[i] = sel.mean()
+    return out
+
+
+def plot_training_diagnostics(
+    run_dirs: Sequence[PathLike],
+    labels: Sequence[str] | None = None,
+    out: PathLike = "training_diagnostics.png",
+    bins: int = 40,
+) -> str:
+    """The harmonic gradient's statistics and the critics' values vs environment steps.
+
+    One panel per :data:`DIAGNOSTICS` column that some run logged; one line per run
+    (bin means over ``bins`` step intervals), coloured by label.
+    """
+    plt = _pyplot()
+    labels = list(labels) if labels else [os.path.basename(os.path.normpath(os.fspath(d))) for d in run_dirs]
+    if len(labels) != len(run_dirs):
+        raise ValueError(f"{len(run_dirs)} runs but {len(labels)} labels: give one label per run")
+    keys = [k for k, _ in DIAGNOSTICS]
+    data = [read_progress(d, keys) for d in run_dirs]
+    present = [(k, t) for k, t in DIAGNOSTICS if any(k in d for d in data)]
+    if not present:
+        raise ValueError(f"none of {keys} is logged in {[os.fspath(d) for d in run_dirs]}")
+    ncols = min(3, len(present))
+    nrows = -(-len(present) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 3.4 * nrows), constrained_layout=True, squeeze=False)
+    colors = {label: f"C{i}" for i, label in enumerate(dict.fromkeys(labels))}
+    for ax, (key, title) in zip(axes.flat, present):
+        seen: set[str] = set()
+        for d, label, run in zip(run_dirs, labels, data):
+            if key not in run:
+                continue
+            steps, values = run[key]
+            grid = np.linspace(steps.min(), steps.max() + 1, bins + 1)
+            centres = 0.5 * (grid[1:] + grid[:-1])
+            ax.plot(centres, _smooth(steps, values, grid), color=colors[label], lw=1.5, alpha=0.85,
+                    label=label if label not in seen else None)  # fmt: skip
+            seen.add(label)
+        ax.set_title(title)
+        ax.set_xlabel("environment steps")
+        ax.grid(alpha=0.3)
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 3))
+        if key == "train/grad_cosine":
+            ax.axhline(0.0, color="k", lw=0.8)
+        ax.legend(fontsize=8)
+    for ax in list(axes.flat)[len(present) :]:
+        ax.axis("off")
+    fig.suptitle("Training diagnostics (bin means of the logged values; one line per run)")
+    out = os.fspath(out)
+    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
 # --------------------------------------------------------------------------- statistics figures
 
 
@@ -298,6 +406,10 @@ def build_parser() -> argparse.ArgumentParser:
     curves.add_argument("--out", required=True, help="output PNG file")
     curves.add_argument("--band", choices=["minmax", "std"], default="minmax", help="spread over seeds")
     curves.add_argument("--title", default=None)
+    diag = sub.add_parser("diagnostics", help="gradient conflict, w*, Q_r, Q_c, multiplier vs env steps (progress.csv)")
+    diag.add_argument("runs", nargs="+", help="run directories (containing progress.csv)")
+    diag.add_argument("--labels", nargs="+", default=None, help="one label per run")
+    diag.add_argument("--out", required=True, help="output PNG file")
     stats = sub.add_parser("stats", help="histograms and joint distributions from an evaluation's steps.csv")
     stats.add_argument(
         "eval_dir", help="directory written by `python -m sb3_dsach evaluate` (or its steps.csv)"
@@ -314,6 +426,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.labels is not None and len(args.labels) != len(args.runs):
             parser.error(f"--labels has {len(args.labels)} entries for {len(args.runs)} runs")
         print(f"wrote {plot_training_curves(args.runs, args.labels, args.out, args.band, args.title)}")
+    elif args.figure == "diagnostics":
+        if args.labels is not None and len(args.labels) != len(args.runs):
+            parser.error(f"--labels has {len(args.labels)} entries for {len(args.runs)} runs")
+        print(f"wrote {plot_training_diagnostics(args.runs, args.labels, args.out)}")
     else:
         for path in plot_statistics(args.eval_dir, args.out):
             print(f"wrote {path}")

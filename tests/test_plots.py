@@ -127,3 +127,36 @@ def test_statistics_rejects_non_finite_columns(tmp_path):
     (eval_dir / "steps.csv").write_text("\n".join([text[0], ",".join(row), *text[2:]]) + "\n")
     with pytest.raises(ValueError, match="a_x"):
         plot_statistics(eval_dir, tmp_path / "figs")
+
+
+def _write_progress(path, rows):
+    keys = sorted({k for r in rows for k in r})
+    with open(path, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=keys)
+        writer.writeheader()
+        for r in rows:
+            writer.writerow({k: r.get(k, "") for k in keys})
+
+
+def test_training_diagnostics_png_from_progress_csv(tmp_path):
+    import matplotlib.image
+
+    from sb3_dsach.plots import plot_training_diagnostics, read_progress
+
+    for name, extra in (("dsach", "train/harmonic_w"), ("lag", "train/lagrange_multiplier")):
+        run = tmp_path / name
+        run.mkdir()
+        rows = [{"time/total_timesteps": 100 * i, "train/grad_cosine": -0.5, "train/q_cost": float(i), extra: 0.1 * i}
+                for i in range(1, 60)]  # fmt: skip
+        rows.insert(3, {"time/total_timesteps": "", "train/grad_cosine": 0.3})  # a row without steps is skipped
+        _write_progress(run / "progress.csv", rows)
+    data = read_progress(tmp_path / "dsach", ["train/grad_cosine", "train/absent"])
+    assert set(data) == {"train/grad_cosine"} and data["train/grad_cosine"].shape == (2, 59)
+    assert (data["train/grad_cosine"][1] == -0.5).all()
+    out = plot_training_diagnostics([tmp_path / "dsach", tmp_path / "lag"], ["DSAC-H", "DSACLag"], tmp_path / "d.png")
+    image = matplotlib.image.imread(out)
+    assert image.shape[0] > 300 and image.shape[1] > 900 and image[..., :3].std() > 0.05
+    with pytest.raises(ValueError, match="labels"):
+        plot_training_diagnostics([tmp_path / "dsach"], ["a", "b"], tmp_path / "x.png")
+    with pytest.raises(FileNotFoundError, match="progress.csv"):
+        read_progress(tmp_path / "nowhere", ["train/q_cost"])
