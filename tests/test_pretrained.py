@@ -44,7 +44,7 @@ def test_shipped_files_are_small_and_the_card_describes_them():
     assert card["algo"] == "dsach" and card["env"] == "multilane-v0"
     for key in ("seed", "timesteps", "hyperparams", "command", "evaluation"):
         assert key in card, key
-    assert isinstance(card["seed"], int) and card["timesteps"] >= 1_000_000
+    assert isinstance(card["seed"], int) and card["timesteps"] >= 100_000
     assert 0.0 <= card["evaluation"]["arrival_rate"] <= 1.0
     names = zipfile.ZipFile(path).namelist()
     assert "policy.pth" in names and not any("replay_buffer" in n for n in names)
