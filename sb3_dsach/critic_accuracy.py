@@ -81,10 +81,13 @@ def critic_accuracy(
     deterministic: bool = False,
     min_horizon: int = 200,
     max_steps: int | None = None,
+    gradients: bool = False,
 ) -> dict[str, Any]:
     """Score ``model``'s reward and cost critics against discounted Monte-Carlo targets.
 
-    ``max_steps`` cuts episodes short (a cut counts as a truncation).
+    ``max_steps`` cuts episodes short (a cut counts as a truncation). ``gradients``: also
+    report :func:`sb3_dsach.gradient_balance.gradient_balance` at the visited states
+    (DSACH-family models), under ``"gradients"``.
 
     :return: ``{"reward": summary, "cost": summary, "episodes": [...]}`` (summaries from
         :func:`summarise_errors`; ``cost`` is absent for a model without cost critics)
@@ -96,7 +99,7 @@ def critic_accuracy(
 
     gamma = float(model.gamma)
     config = evaluation_config(False, env_config)
-    pred_r, pred_c, tgt_r, tgt_c, episodes = [], [], [], [], []
+    pred_r, pred_c, tgt_r, tgt_c, episodes, visited = [], [], [], [], [], []
     env = gym.make(ENV_ID, config=config)
     try:
         for seed in seeds:
@@ -105,6 +108,7 @@ def critic_accuracy(
             q_r, q_c, rewards, costs = [], [], [], []
             while True:
                 action, _ = model.predict(obs, deterministic=deterministic)
+                visited.append(np.asarray(obs, dtype=np.float32))
                 r_hat, c_hat = _values(model, obs, action)
                 q_r.append(r_hat)
                 q_c.append(c_hat)
@@ -141,6 +145,10 @@ def critic_accuracy(
     result["reward"] = summarise_errors(np.asarray(pred_r), np.asarray(tgt_r))
     if pred_c:
         result["cost"] = summarise_errors(np.asarray(pred_c), np.asarray(tgt_c))
+    if gradients:
+        from sb3_dsach.gradient_balance import gradient_balance
+
+        result["gradients"] = gradient_balance(model, np.stack(visited))
     return result
 
 
@@ -155,6 +163,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--min-horizon", type=int, default=200, help="steps before a truncation not scored")
     parser.add_argument("--deterministic", action="store_true", help="act with the mean action")
+    parser.add_argument(
+        "--gradients", action="store_true", help="also ||g_r||, ||g_c||, cos and w* at the visited states (DSACH)"
+    )
     parser.add_argument("--out", default=None, help="write the result as JSON here")
     add_model_run_arguments(parser)
     return parser
@@ -171,7 +182,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     model, name = model_from_args(args, parser)
     result = critic_accuracy(
         model, held_out_seeds(args.episodes, args.seed_base), args.env_config, args.deterministic, args.min_horizon,
-        args.max_steps,
+        args.max_steps, args.gradients,
     )
     result["model"] = name
     for key in ("reward", "cost"):
@@ -181,6 +192,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                 f"Q_{key[0]}: predicted {s['mean_predicted']:.2f}, Monte-Carlo {s['mean_target']:.2f}, "
                 f"bias {s['bias']:+.2f}, RMSE {s['rmse']:.2f}, correlation {s['correlation']:.3f} ({s['n']} steps)"
             )
+    if "gradients" in result:
+        g = result["gradients"]
+        print(
+            f"actor gradients: ||g_r|| {g['norm_r']:.3g}, ||g_c|| {g['norm_c']:.3g} (ratio {g['ratio_c_to_r']:.3g}), "
+            f"cos {g['cosine']:+.3f}, w* {g['w']:.3f}; h lowers the reward loss by {g['decrease_r']:+.3g} "
+            f"and the cost loss by {g['decrease_c']:+.3g} per unit step"
+        )
     if args.out:
         with open(args.out, "w") as fh:
             json.dump(result, fh, indent=2)

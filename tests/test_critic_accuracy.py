@@ -29,13 +29,41 @@ def test_summarise_errors():
 
 def test_critic_accuracy_runs_on_a_model_and_from_the_command_line(tmp_path):
     model = DSACH("MlpPolicy", "multilane-v0", policy_kwargs={"net_arch": [16, 16]}, buffer_size=100, seed=0)
-    result = critic_accuracy(model, [10_000_000, 10_000_001], min_horizon=5, max_steps=40)
+    result = critic_accuracy(model, [10_000_000, 10_000_001], min_horizon=5, max_steps=40, gradients=True)
     assert result["reward"]["n"] > 0 and result["cost"]["n"] == result["reward"]["n"]
     assert {e["end"] for e in result["episodes"]} <= {"terminated", "arrival", "time-out"}
     assert all(e["steps"] <= 40 for e in result["episodes"])
+    assert result["gradients"]["norm_r"] > 0 and -1 <= result["gradients"]["cosine"] <= 1
     model.save(tmp_path / "m.zip")
     out = tmp_path / "acc.json"
     argv = ["critic-accuracy", str(tmp_path / "m.zip"), "--episodes", "1", "--max-steps", "30", "--min-horizon", "5",
             "--out", str(out)]  # fmt: skip
     assert main(argv) == 0
     assert json.loads(out.read_text())["cost"]["n"] >= 1
+
+
+def test_gradient_balance_matches_the_actor_step_quantities():
+    import torch as th
+
+    from sb3_dsach.gradient_balance import gradient_balance
+    from sb3_dsach.harmonic import solve_harmonic
+
+    model = DSACH("MlpPolicy", "multilane-v0", policy_kwargs={"net_arch": [16, 16]}, buffer_size=100, seed=0)
+    obs = np.random.default_rng(0).standard_normal((40, 93)).astype(np.float32)
+    th.manual_seed(5)  # the actor gradients use sampled actions, as in training
+    out = gradient_balance(model, obs, batch_size=40)
+    th.manual_seed(5)
+    g_r, g_c, _, _ = model._actor_gradients(th.as_tensor(obs), th.exp(model.log_ent_coef.detach()))
+    sol = solve_harmonic(g_r, g_c, lam=1.0, rho=0.9)
+    assert out["batches"] == 1
+    assert out["norm_r"] == pytest.approx(float(g_r.norm()), rel=1e-4)
+    assert out["norm_c"] == pytest.approx(float(g_c.norm()), rel=1e-4)
+    assert out["cosine"] == pytest.approx(sol.cosine, abs=1e-4) and out["w"] == pytest.approx(sol.w, abs=1e-4)
+    # the harmonic direction never makes the worse objective's first-order change negative when one exists
+    assert max(out["decrease_r"], out["decrease_c"]) > 0
+    with pytest.raises(ValueError, match="non-empty"):
+        gradient_balance(model, np.zeros((0, 93)))
+    with pytest.raises(TypeError, match="DSACH-family"):
+        from sb3_dsach import DSAC
+
+        gradient_balance(DSAC("MlpPolicy", "multilane-v0", buffer_size=100), obs)
