@@ -275,7 +275,7 @@ def plot_training_diagnostics(
     colors = {label: f"C{i}" for i, label in enumerate(dict.fromkeys(labels))}
     for ax, (key, title) in zip(axes.flat, present):
         seen: set[str] = set()
-        for d, label, run in zip(run_dirs, labels, data):
+        for label, run in zip(labels, data):
             if key not in run:
                 continue
             steps, values = run[key]

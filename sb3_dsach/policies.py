@@ -34,10 +34,10 @@ __all__ = [
     "DSACMultiInputPolicy",
     "DSACPolicy",
     "DistributionalCritic",
-    "pessimistic_cost",
     "EnsembleMLP",
     "MlpPolicy",
     "MultiInputPolicy",
+    "pessimistic_cost",
 ]
 
 DEFAULT_NET_ARCH = [256, 256, 256]

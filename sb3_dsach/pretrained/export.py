@@ -23,7 +23,7 @@ from typing import Any
 
 import torch
 
-from sb3_dsach.pretrained import CARD_FILE, MODEL_FILE, TARGET_PREFIXES, PRETRAINED_DIR, sha256_of
+from sb3_dsach.pretrained import CARD_FILE, MODEL_FILE, PRETRAINED_DIR, TARGET_PREFIXES, sha256_of
 
 __all__ = ["export_model", "main"]
 
