@@ -73,7 +73,7 @@ MULTILANE_DEFAULTS: dict[str, Any] = {
     # Arrival ends the episode as a *truncation* (the road goes on; bootstrap from the last
     # state), not a termination: with the per-step r_live > 0 and no route end in the
     # observation, a terminal arrival would cost the continuing value r / (1 - gamma) and
-    # teach the agent to wait (docs/results.md). True restores ENVIRONMENT.md's terminal arrival.
+    # push the agent towards slowness (docs/environment.md). True restores the spec's terminal arrival.
     "arrival_terminates": False,
     # junctions (crossing 6-lane roads)
     "junctions": 1,  # count on the route; 0 disables junctions
