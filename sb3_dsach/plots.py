@@ -290,6 +290,10 @@ def plot_training_diagnostics(
         ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 3))
         if key == "train/grad_cosine":
             ax.axhline(0.0, color="k", lw=0.8)
+        low, high = ax.get_ylim()
+        if key.startswith("train/q_") and max(abs(low), abs(high)) > 2000:
+            ax.set_yscale("symlog", linthresh=100.0)  # one diverging run would flatten the others
+            ax.set_title(f"{title}, symlog scale")
         ax.legend(fontsize=8)
     for ax in list(axes.flat)[len(present) :]:
         ax.axis("off")

@@ -146,7 +146,8 @@ def test_training_diagnostics_png_from_progress_csv(tmp_path):
     for name, extra in (("dsach", "train/harmonic_w"), ("lag", "train/lagrange_multiplier")):
         run = tmp_path / name
         run.mkdir()
-        rows = [{"time/total_timesteps": 100 * i, "train/grad_cosine": -0.5, "train/q_cost": float(i), extra: 0.1 * i}
+        rows = [{"time/total_timesteps": 100 * i, "train/grad_cosine": -0.5, "train/q_cost": float(i), extra: 0.1 * i,
+                 "train/q_reward": -100.0 * i if name == "lag" else float(i)}  # a diverging run: symlog panel
                 for i in range(1, 60)]  # fmt: skip
         rows.insert(3, {"time/total_timesteps": "", "train/grad_cosine": 0.3})  # a row without steps is skipped
         _write_progress(run / "progress.csv", rows)
