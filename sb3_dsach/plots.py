@@ -99,15 +99,20 @@ def _pyplot():
 # --------------------------------------------------------------------------- training curves
 
 
-def read_eval_curve(path: PathLike) -> dict[str, np.ndarray]:
-    """Columns of an ``eval_curve.csv`` (a run directory or the file itself), sorted by timesteps."""
+def _read_run_csv(path: PathLike, name: str, hint: str) -> tuple[str, list[dict[str, str]]]:
+    """Rows of ``name`` in a run directory (or of the csv file ``path`` itself)."""
     path = os.fspath(path)
     if os.path.isdir(path):
-        path = os.path.join(path, "eval_curve.csv")
+        path = os.path.join(path, name)
     if not os.path.isfile(path):
-        raise FileNotFoundError(f"no eval_curve.csv at {path!r} (run training with ScenarioEvalCallback)")
+        raise FileNotFoundError(f"no {name} at {path!r} ({hint})")
     with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
+        return path, list(csv.DictReader(fh))
+
+
+def read_eval_curve(path: PathLike) -> dict[str, np.ndarray]:
+    """Columns of an ``eval_curve.csv`` (a run directory or the file itself), sorted by timesteps."""
+    path, rows = _read_run_csv(path, "eval_curve.csv", "run training with ScenarioEvalCallback")
     if not rows:
         raise ValueError(f"{path!r} has no evaluation rows yet")
     for key in ("timesteps", "arrival_rate", "collision_rate"):
@@ -215,13 +220,7 @@ def read_progress(path: PathLike, keys: Sequence[str]) -> dict[str, np.ndarray]:
     Returns ``{key: array of shape (2, n)}`` (steps, values; the rows where the key is logged)
     for the keys present in the file.
     """
-    path = os.fspath(path)
-    if os.path.isdir(path):
-        path = os.path.join(path, "progress.csv")
-    if not os.path.isfile(path):
-        raise FileNotFoundError(f"no progress.csv at {path!r} (SB3's csv logger writes it)")
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
+    path, rows = _read_run_csv(path, "progress.csv", "SB3's csv logger writes it")
     if not rows or "time/total_timesteps" not in rows[0]:
         raise ValueError(f"{path!r} has no time/total_timesteps column")
     out: dict[str, np.ndarray] = {}
