@@ -18,11 +18,11 @@ import io
 import json
 import zipfile
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import torch
 
-__all__ = ["CARD_FILE", "MODEL_FILE", "PRETRAINED_DIR", "TARGET_PREFIXES", "load_pretrained", "pretrained_card", "pretrained_path"]
+__all__ = ["CARD_FILE", "MODEL_FILE", "PRETRAINED_DIR", "TARGET_PREFIXES", "rewrite_policy_state", "load_pretrained", "pretrained_card", "pretrained_path"]
 
 #: the shipped model and its card, next to this file
 MODEL_FILE = "dsach_multilane.zip"
@@ -68,19 +68,29 @@ def restore_targets(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     return state
 
 
+def rewrite_policy_state(
+    src: str | Path | io.BytesIO,
+    dst: str | Path | io.BytesIO,
+    transform: Callable[[dict[str, torch.Tensor]], dict[str, torch.Tensor]],
+    compression: int = zipfile.ZIP_STORED,
+) -> None:
+    """Copy an SB3 model zip, passing its ``policy.pth`` state dict through ``transform``."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", compression=compression) as zout:
+        for item in zin.infolist():
+            blob = zin.read(item.filename)
+            if item.filename == "policy.pth":
+                state = torch.load(io.BytesIO(blob), map_location="cpu", weights_only=True)
+                buffer = io.BytesIO()
+                torch.save(transform(state), buffer)
+                blob = buffer.getvalue()
+            zout.writestr(item.filename, blob)
+
+
 def full_model_bytes(path: str | Path) -> io.BytesIO:
     """The shipped zip with its target networks restored: a regular SB3 model file, in memory."""
     out = io.BytesIO()
     try:
-        with zipfile.ZipFile(path) as src, zipfile.ZipFile(out, "w") as dst:
-            for item in src.infolist():
-                blob = src.read(item.filename)
-                if item.filename == "policy.pth":
-                    state = torch.load(io.BytesIO(blob), map_location="cpu", weights_only=True)
-                    buffer = io.BytesIO()
-                    torch.save(restore_targets(state), buffer)
-                    blob = buffer.getvalue()
-                dst.writestr(item.filename, blob)
+        rewrite_policy_state(path, out, restore_targets)
     except (OSError, KeyError, zipfile.BadZipFile, RuntimeError) as exc:
         raise ValueError(f"{path} is not a readable sb3_dsach model file ({exc})") from exc
     out.seek(0)

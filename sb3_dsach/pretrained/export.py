@@ -12,7 +12,6 @@ exported policy acts bit-identically to the original.
 from __future__ import annotations
 
 import argparse
-import io
 import json
 import os
 import tempfile
@@ -21,9 +20,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import torch
-
-from sb3_dsach.pretrained import CARD_FILE, MODEL_FILE, PRETRAINED_DIR, TARGET_PREFIXES, sha256_of
+from sb3_dsach.pretrained import (
+    CARD_FILE,
+    MODEL_FILE,
+    PRETRAINED_DIR,
+    TARGET_PREFIXES,
+    rewrite_policy_state,
+    sha256_of,
+)
 
 __all__ = ["export_model", "main"]
 
@@ -63,16 +67,12 @@ def export_model(
         plain = Path(tmp) / "model.zip"
         model.save(plain)
         target = out_dir / MODEL_FILE
-        with zipfile.ZipFile(plain) as src, zipfile.ZipFile(target, "w", compression=zipfile.ZIP_DEFLATED) as dst:
-            for item in src.infolist():
-                blob = src.read(item.filename)
-                if item.filename == "policy.pth":
-                    state = torch.load(io.BytesIO(blob), map_location="cpu", weights_only=True)
-                    state = {k: v for k, v in state.items() if not k.startswith(tuple(TARGET_PREFIXES))}
-                    buffer = io.BytesIO()
-                    torch.save(state, buffer)
-                    blob = buffer.getvalue()
-                dst.writestr(item.filename, blob)
+        rewrite_policy_state(
+            plain,
+            target,
+            lambda state: {k: v for k, v in state.items() if not k.startswith(tuple(TARGET_PREFIXES))},
+            compression=zipfile.ZIP_DEFLATED,
+        )
     full_card = {
         **(card or {}),
         "algo": algorithm_name(model),
