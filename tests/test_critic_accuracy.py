@@ -63,6 +63,8 @@ def test_gradient_balance_matches_the_actor_step_quantities():
     assert max(out["decrease_r"], out["decrease_c"]) > 0
     with pytest.raises(ValueError, match="non-empty"):
         gradient_balance(model, np.zeros((0, 93)))
+    with pytest.raises(ValueError, match="NaN"):
+        gradient_balance(model, np.full((4, 93), np.nan, dtype=np.float32))
     with pytest.raises(TypeError, match="DSACH-family"):
         from sb3_dsach import DSAC
 
