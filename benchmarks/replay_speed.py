@@ -34,8 +34,8 @@ import numpy as np
 import torch as th
 
 from sb3_dsach import DSACH
-from sb3_dsach.buffers import CostReplayBuffer
-from sb3_dsach.prioritized import EVENT_TYPES, HierarchicalPrioritizedReplayBuffer
+from sb3_dsach.replay.cost_buffers import CostReplayBuffer
+from sb3_dsach.replay.prioritized import EVENT_TYPES, HierarchicalPrioritizedReplayBuffer
 
 RESULTS = Path(__file__).resolve().parent / "results" / "replay_speed.json"
 EVENT_MIX = {"normal": 0.938, "braking": 0.05, "collision": 0.01, "out_of_area": 0.002}

@@ -64,7 +64,7 @@ def time_train(model, steps: int, batch_size: int) -> float:
 
 def dsach_breakdown(model: DSACH, steps: int, batch_size: int) -> dict[str, float]:
     """Mean seconds per call of DSACH's parts, by wrapping its methods with timers."""
-    import sb3_dsach.dsac_h as dsac_h_module
+    import sb3_dsach.dsach.dsach as dsac_h_module
 
     totals: dict[str, float] = defaultdict(float)
     counts: dict[str, int] = defaultdict(int)
@@ -82,7 +82,7 @@ def dsach_breakdown(model: DSACH, steps: int, batch_size: int) -> dict[str, floa
     patched = {
         "_critic_step": "critic_step",
         "_actor_step": "actor_step",
-        "_actor_gradients": "actor_gradients (forward + 2 grads)",
+        "actor_gradients": "actor_gradients (forward + 2 grads)",
         "_temperature_step": "temperature_step",
     }
     for attr, label in patched.items():

@@ -1,4 +1,13 @@
-"""Gymnasium wrappers that put a per-step cost into ``info["cost"]`` for envs that have none."""
+"""Gymnasium wrappers that put a per-step cost into ``info["cost"]`` for envs that have none.
+
+:class:`CostWrapper` takes any cost function. rl-zoo3 YAML files build an ``env_wrapper`` entry as
+``Class(env, **kwargs)`` with plain kwargs, so they name a wrapper that binds a ready-made cost,
+such as :class:`PendulumCostWrapper`::
+
+    Pendulum-v1:
+      env_wrapper:
+        - sb3_dsach.wrappers.PendulumCostWrapper: {limit: 5.0}
+"""
 
 from __future__ import annotations
 
@@ -9,7 +18,7 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 import numpy as np
 
-__all__ = ["CostFn", "CostWrapper", "PendulumCost", "crash_cost"]
+__all__ = ["CostFn", "CostWrapper", "PendulumCost", "PendulumCostWrapper", "crash_cost"]
 
 CostFn = Callable[[Any, Any, SupportsFloat, bool, bool, dict[str, Any]], float]
 
@@ -75,3 +84,14 @@ def crash_cost(
     if "crashed" not in info:
         raise KeyError(f"crash_cost needs info['crashed'] (highway-env); info has keys {sorted(info)}")
     return float(bool(info["crashed"]))
+
+
+class PendulumCostWrapper(CostWrapper):
+    """``Pendulum-v1`` with ``info["cost"] = 1`` when ``|theta_dot| > limit`` (see :class:`PendulumCost`).
+
+    :param env: a Pendulum-v1 env
+    :param limit: allowed angular speed in rad/s
+    """
+
+    def __init__(self, env: gym.Env, limit: float = 5.0):
+        super().__init__(env, PendulumCost(limit))

@@ -2,7 +2,7 @@ import pytest
 from stable_baselines3 import SAC
 
 from sb3_dsach import DSAC, DSACH, DSACLag
-from sb3_dsach.algorithms import ALGORITHMS, OWN_ALGORITHMS, algorithm_class, algorithm_name
+from sb3_dsach.workflow.registry import ALGORITHMS, OWN_ALGORITHMS, algorithm_class, algorithm_name
 
 
 def test_names_and_classes_round_trip():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from gymnasium import spaces
 
-from sb3_dsach.buffers import CostDictReplayBuffer, CostReplayBuffer, costs_from_infos
+from sb3_dsach.replay.cost_buffers import CostDictReplayBuffer, CostReplayBuffer, costs_from_infos
 
 OBS = spaces.Box(-10, 10, (3,), np.float32)
 ACT = spaces.Box(-1, 1, (1,), np.float32)

@@ -10,7 +10,7 @@ import pytest
 import torch as th
 from stable_baselines3 import SAC
 
-from sb3_dsach.checkpoint import (
+from sb3_dsach.workflow.checkpoint import (
     AtomicCheckpointCallback,
     CheckpointError,
     find_latest_checkpoint,
@@ -184,7 +184,7 @@ def test_dsach_checkpoint_restores_every_optimiser_and_costs(tmp_path):
     import gymnasium as gym
 
     from sb3_dsach import DSACH
-    from sb3_dsach.config_wrappers import PendulumCostWrapper
+    from sb3_dsach.wrappers import PendulumCostWrapper
 
     env = PendulumCostWrapper(gym.make("Pendulum-v1"))
     model = DSACH(
@@ -230,8 +230,8 @@ def test_replay_buffer_round_trip_is_exact_and_compact(tmp_path, buffer_size):
     import gymnasium as gym
 
     from sb3_dsach import DSACH
-    from sb3_dsach.config_wrappers import PendulumCostWrapper
-    from sb3_dsach.prioritized import HierarchicalPrioritizedReplayBuffer
+    from sb3_dsach.replay.prioritized import HierarchicalPrioritizedReplayBuffer
+    from sb3_dsach.wrappers import PendulumCostWrapper
 
     env = PendulumCostWrapper(gym.make("Pendulum-v1"))
     model = DSACH(
@@ -277,13 +277,13 @@ def test_run_lock_is_exclusive_and_dies_with_its_process(tmp_path):
     import subprocess
     import sys
 
-    from sb3_dsach.checkpoint import RunLock
+    from sb3_dsach.workflow.checkpoint import RunLock
 
     holder = subprocess.Popen(
         [
             sys.executable,
             "-c",
-            f"from sb3_dsach.checkpoint import RunLock; lock = RunLock({str(tmp_path)!r}); print('held', flush=True); input()",
+            f"from sb3_dsach.workflow.checkpoint import RunLock; lock = RunLock({str(tmp_path)!r}); print('held', flush=True); input()",
         ],
         stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,

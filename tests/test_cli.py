@@ -7,12 +7,12 @@ import sys
 
 import pytest
 
-from sb3_dsach.__main__ import COMMANDS, main
-from sb3_dsach.demo import build_parser as demo_parser
-from sb3_dsach.evaluation import HELD_OUT_SEED_BASE
-from sb3_dsach.evaluation import build_parser as evaluate_parser
-from sb3_dsach.plots import build_parser as plot_parser
-from sb3_dsach.video import build_parser as record_parser
+from sb3_dsach.workflow.cli import COMMANDS, main
+from sb3_dsach.workflow.demo import build_parser as demo_parser
+from sb3_dsach.workflow.evaluation import HELD_OUT_SEED_BASE
+from sb3_dsach.workflow.evaluation.command import build_parser as evaluate_parser
+from sb3_dsach.workflow.plots import build_parser as plot_parser
+from sb3_dsach.workflow.video import build_parser as record_parser
 
 
 def test_usage_lists_every_command(capsys):
@@ -56,9 +56,18 @@ def test_plot_record_demo_parsers():
     assert args.out == "demo_output" and args.timesteps > 0
 
 
-def test_missing_model_file_names_the_path(tmp_path):
-    with pytest.raises(FileNotFoundError, match="nope.zip"):
-        main(["evaluate", str(tmp_path / "nope.zip"), "--out", str(tmp_path / "o")])
+def test_missing_model_file_is_one_line_naming_the_path_and_status_2(tmp_path, capsys):
+    assert main(["evaluate", str(tmp_path / "nope.zip"), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "nope.zip" in err and err.startswith("sb3-dsach evaluate: error:")
+
+
+def test_a_bad_hyperparameter_is_one_line_naming_it_and_status_2(tmp_path, capsys):
+    argv = ["train", "--algo", "dsac", "--env", "Pendulum-v1", "--timesteps", "10", "--out", str(tmp_path / "r"),
+            "--hyperparams", "batch_size:-5", "--verbose", "0"]  # fmt: skip
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "batch_size" in err and "-5" in err, err
 
 
 def test_python_dash_m_runs_a_command_help():
@@ -69,9 +78,9 @@ def test_python_dash_m_runs_a_command_help():
     assert "--long-route" in proc.stdout and "--n-envs" in proc.stdout
 
 
-@pytest.mark.parametrize("command", ["train", "evaluate", "plot", "record", "demo"])
+@pytest.mark.parametrize("command", ["train", "evaluate", "plot", "record", "demo", "critic-accuracy", "experiment", "export"])
 def test_each_command_dispatches_to_its_module(command, capsys):
     with pytest.raises(SystemExit) as exit_info:
         main([command, "--help"])
     assert exit_info.value.code == 0
-    assert f"python -m sb3_dsach {command}" in capsys.readouterr().out
+    assert f"sb3-dsach {command}" in capsys.readouterr().out

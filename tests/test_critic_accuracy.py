@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from sb3_dsach import DSACH
-from sb3_dsach.__main__ import main
-from sb3_dsach.critic_accuracy import critic_accuracy, discounted_to_go, summarise_errors
+from sb3_dsach.workflow.cli import main
+from sb3_dsach.workflow.critic_accuracy import critic_accuracy, discounted_to_go, summarise_errors
 
 
 def test_discounted_to_go_by_hand():
@@ -45,15 +45,15 @@ def test_critic_accuracy_runs_on_a_model_and_from_the_command_line(tmp_path):
 def test_gradient_balance_matches_the_actor_step_quantities():
     import torch as th
 
-    from sb3_dsach.gradient_balance import gradient_balance
-    from sb3_dsach.harmonic import solve_harmonic
+    from sb3_dsach.dsach.harmonic import solve_harmonic
+    from sb3_dsach.workflow.gradient_balance import gradient_balance
 
     model = DSACH("MlpPolicy", "multilane-v0", policy_kwargs={"net_arch": [16, 16]}, buffer_size=100, seed=0)
     obs = np.random.default_rng(0).standard_normal((40, 93)).astype(np.float32)
     th.manual_seed(5)  # the actor gradients use sampled actions, as in training
     out = gradient_balance(model, obs, batch_size=40)
     th.manual_seed(5)
-    g_r, g_c, _, _ = model._actor_gradients(th.as_tensor(obs), th.exp(model.log_ent_coef.detach()))
+    g_r, g_c, _, _ = model.actor_gradients(th.as_tensor(obs), th.exp(model.log_ent_coef.detach()))
     sol = solve_harmonic(g_r, g_c, lam=1.0, rho=0.9)
     assert out["batches"] == 1
     assert out["norm_r"] == pytest.approx(float(g_r.norm()), rel=1e-4)
@@ -65,7 +65,7 @@ def test_gradient_balance_matches_the_actor_step_quantities():
         gradient_balance(model, np.zeros((0, 93)))
     with pytest.raises(ValueError, match="NaN"):
         gradient_balance(model, np.full((4, 93), np.nan, dtype=np.float32))
-    with pytest.raises(TypeError, match="DSACH-family"):
+    with pytest.raises(TypeError, match="cost critics"):
         from sb3_dsach import DSAC
 
         gradient_balance(DSAC("MlpPolicy", "multilane-v0", buffer_size=100), obs)

@@ -5,9 +5,9 @@ from __future__ import annotations
 import csv
 import json
 
-from sb3_dsach.__main__ import main
-from sb3_dsach.demo import demo_hyperparameters
-from sb3_dsach.plots import STAT_FIGURES
+from sb3_dsach.workflow.cli import main
+from sb3_dsach.workflow.demo import demo_hyperparameters
+from sb3_dsach.workflow.plots import STAT_FIGURES
 
 
 def test_demo_writes_model_metrics_figures_and_video(tmp_path, capsys):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch as th
 
-from sb3_dsach.distributional import (
+from sb3_dsach.dsac.distributional import (
     clipped_sample_target,
     dsac_t_critic_loss,
     gaussian_nll,

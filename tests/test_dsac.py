@@ -8,7 +8,7 @@ import pytest
 import torch as th
 
 from sb3_dsach import DSAC
-from sb3_dsach.policies import DistributionalCritic, EnsembleLinear, EnsembleMLP
+from sb3_dsach.dsac.policies import DistributionalCritic, EnsembleLinear, EnsembleMLP
 
 SMALL = dict(
     learning_starts=50,

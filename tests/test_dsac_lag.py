@@ -4,7 +4,7 @@ import pytest
 import torch as th
 
 from sb3_dsach import DSACLag
-from sb3_dsach.lagrangian import LagrangeMultiplier, PIDLagrangian
+from sb3_dsach.dsaclag.lagrangian import LagrangeMultiplier, PIDLagrangian
 from sb3_dsach.wrappers import CostWrapper, PendulumCost
 
 SMALL = dict(policy_kwargs=dict(net_arch=[32, 32]), learning_starts=50, batch_size=32, buffer_size=2_000)

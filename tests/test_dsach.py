@@ -8,8 +8,8 @@ import pytest
 import torch as th
 
 from sb3_dsach import DSACH
-from sb3_dsach.buffers import CostReplayBuffer, CostReplayBufferSamples
-from sb3_dsach.harmonic import harmonic_gradient
+from sb3_dsach.dsach.harmonic import harmonic_gradient
+from sb3_dsach.replay.cost_buffers import CostReplayBuffer, CostReplayBufferSamples
 from sb3_dsach.wrappers import CostWrapper, PendulumCost
 
 SMALL = dict(
@@ -70,7 +70,7 @@ def test_actor_gradients_equal_direct_autograd(trained: DSACH) -> None:
     obs = trained.replay_buffer.sample(32).observations
     alpha = trained._ent_coef()
     th.manual_seed(1)
-    g_r, g_c, _, _ = trained._actor_gradients(obs, alpha)
+    g_r, g_c, _, _ = trained.actor_gradients(obs, alpha)
     th.manual_seed(1)  # same reparameterised actions
     actions, log_prob = trained.actor.action_log_prob(obs)
     loss_r = (alpha * log_prob - trained.policy.reward_value(obs, actions)).mean()
@@ -87,7 +87,7 @@ def test_actor_step_applies_the_harmonic_gradient(trained: DSACH) -> None:
     obs = trained.replay_buffer.sample(32).observations
     alpha = trained._ent_coef()
     th.manual_seed(2)
-    g_r, g_c, _, _ = trained._actor_gradients(obs, alpha)
+    g_r, g_c, _, _ = trained.actor_gradients(obs, alpha)
     expected = harmonic_gradient(g_r, g_c, lam=trained.cost_weight, rho=trained.harmonic_rho)
     state = {k: v.clone() for k, v in trained.actor.state_dict().items()}
     opt_state = trained.actor.optimizer.state_dict()
@@ -105,7 +105,7 @@ def test_rho_zero_is_the_weighted_sum_of_gradients() -> None:
     obs = model.replay_buffer.sample(32).observations
     alpha = model._ent_coef()
     th.manual_seed(3)
-    g_r, g_c, _, _ = model._actor_gradients(obs, alpha)
+    g_r, g_c, _, _ = model.actor_gradients(obs, alpha)
     th.manual_seed(3)
     model._actor_step(obs, alpha)
     written = th.cat([p.grad.reshape(-1) for p in model.actor.parameters()])
@@ -242,7 +242,7 @@ def test_cost_value_follows_cost_critic_choice_also_after_load(tmp_path) -> None
 
 
 def test_pessimistic_cost_rejects_an_unknown_choice() -> None:
-    from sb3_dsach.policies import pessimistic_cost
+    from sb3_dsach.dsac.policies import pessimistic_cost
 
     with pytest.raises(ValueError, match="'mean'"):
         pessimistic_cost(th.zeros(2, 3), "mean")

@@ -8,7 +8,7 @@ import glob
 import pytest
 
 from sb3_dsach import DSACH
-from sb3_dsach.callbacks import CURVE_FIELDS, ScenarioEvalCallback
+from sb3_dsach.workflow.callbacks import CURVE_FIELDS, ScenarioEvalCallback
 
 
 def test_callback_writes_curve_and_tensorboard_scalars(tmp_path):

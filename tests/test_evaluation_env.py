@@ -10,7 +10,7 @@ import pytest
 import torch
 
 import sb3_dsach  # noqa: F401  (registers multilane-v0)
-from sb3_dsach.evaluation import evaluate_policy_scenarios, evaluation_config, held_out_seeds
+from sb3_dsach.workflow.evaluation import evaluate_policy_scenarios, evaluation_config, held_out_seeds
 
 EMPTY_ROAD = {"flow_range": [0.0, 0.0], "crossing_traffic": False, "reference_redraw_rate": 0.0}
 
@@ -148,7 +148,7 @@ def test_saved_models_load_small_and_give_preference_values(tmp_path, algo):
     from stable_baselines3 import SAC
 
     from sb3_dsach import DSAC, DSACH, DSACLag
-    from sb3_dsach.evaluation import detect_algo, load_model
+    from sb3_dsach.workflow.models import detect_algo, load_model
 
     cls = {"dsach": DSACH, "dsac": DSAC, "dsaclag": DSACLag, "sac": SAC}[algo]
     model = cls("MlpPolicy", "multilane-v0", policy_kwargs={"net_arch": [16, 16]}, buffer_size=50_000, seed=0)
@@ -164,7 +164,7 @@ def test_saved_models_load_small_and_give_preference_values(tmp_path, algo):
 
 def test_default_cost_weight_per_algorithm():
     from sb3_dsach import DSACH, DSACLag
-    from sb3_dsach.reference_selection import default_cost_weight
+    from sb3_dsach.workflow.reference_selection import default_cost_weight
 
     small = {"policy_kwargs": {"net_arch": [8]}, "buffer_size": 10}
     assert default_cost_weight(DSACH("MlpPolicy", "multilane-v0", cost_weight=2.5, **small)) == 2.5

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from sb3_dsach.evaluation import (
+from sb3_dsach.workflow.evaluation import (
     HELD_OUT_SEED_BASE,
     STEP_FIELDS,
     EvaluationResult,
@@ -18,7 +18,7 @@ from sb3_dsach.evaluation import (
     read_steps,
     write_results,
 )
-from sb3_dsach.reference_selection import choose_reference, normalise_preferences
+from sb3_dsach.workflow.reference_selection import choose_reference, normalise_preferences
 
 
 def make_episode(episode, n_steps, outcome, speed=10.0, e_y=0.0, e_phi=0.0, e_v=0.0, cost=0.0, dx=1.0):

@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from sb3_dsach.experiment import (
+from sb3_dsach.workflow.experiment import (
     RunSpec,
     best_run,
     comparison_markdown,

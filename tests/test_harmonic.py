@@ -9,7 +9,7 @@ import pytest
 import torch as th
 from scipy.optimize import minimize, minimize_scalar
 
-from sb3_dsach.harmonic import harmonic_dual, harmonic_gradient, solve_harmonic
+from sb3_dsach.dsach.harmonic import harmonic_dual, harmonic_gradient, solve_harmonic
 
 
 def worst_inner(g_r: np.ndarray, g_c: np.ndarray, h: np.ndarray) -> float:

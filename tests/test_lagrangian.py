@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from sb3_dsach.lagrangian import LagrangeMultiplier, PIDLagrangian
+from sb3_dsach.dsaclag.lagrangian import LagrangeMultiplier, PIDLagrangian
 
 
 @pytest.mark.parametrize("make", [lambda: LagrangeMultiplier(10.0, lr=0.1), lambda: PIDLagrangian(10.0, 0.1, 0.1, 0.1)])

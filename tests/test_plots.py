@@ -7,8 +7,8 @@ import csv
 import numpy as np
 import pytest
 
-from sb3_dsach.evaluation import EvaluationResult, compute_metrics, write_results
-from sb3_dsach.plots import (
+from sb3_dsach.workflow.evaluation import EvaluationResult, compute_metrics, write_results
+from sb3_dsach.workflow.plots import (
     STAT_FIGURES,
     group_curves,
     main,
@@ -141,7 +141,7 @@ def _write_progress(path, rows):
 def test_training_diagnostics_png_from_progress_csv(tmp_path):
     import matplotlib.image
 
-    from sb3_dsach.plots import plot_training_diagnostics, read_progress
+    from sb3_dsach.workflow.plots import plot_training_diagnostics, read_progress
 
     for name, extra in (("dsach", "train/harmonic_w"), ("lag", "train/lagrange_multiplier")):
         run = tmp_path / name

@@ -14,8 +14,6 @@ import pytest
 import torch as th
 
 from sb3_dsach import DSACH
-from sb3_dsach.__main__ import main
-from sb3_dsach.evaluation import load_model
 from sb3_dsach.pretrained import (
     CARD_FILE,
     MODEL_FILE,
@@ -27,6 +25,8 @@ from sb3_dsach.pretrained import (
     sha256_of,
 )
 from sb3_dsach.pretrained.export import export_model
+from sb3_dsach.workflow.cli import main
+from sb3_dsach.workflow.models import load_model
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -60,7 +60,7 @@ def test_pretrained_loads_as_dsach_with_targets_rebuilt(pretrained):
 
 
 def test_pretrained_drives_a_held_out_scenario(pretrained):
-    from sb3_dsach.evaluation import evaluate_policy_scenarios
+    from sb3_dsach.workflow.evaluation import evaluate_policy_scenarios
 
     result = evaluate_policy_scenarios(pretrained, n_episodes=2, progress=False)
     # a trained driver moves along its route (the untrained policy creeps or leaves the road)

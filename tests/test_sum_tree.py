@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from sb3_dsach.sum_tree import SumTree
+from sb3_dsach.replay.sum_tree import SumTree
 
 
 def test_total_and_internal_sums_match_leaves():

@@ -13,10 +13,18 @@ from pathlib import Path
 
 import pytest
 
-from sb3_dsach.checkpoint import list_checkpoints
-from sb3_dsach.training import build_parser, main, parse_overrides, prepare_hyperparams, read_hyperparams
+from sb3_dsach.workflow.checkpoint import list_checkpoints
+from sb3_dsach.workflow.training import (
+    build_parser,
+    main,
+    parse_overrides,
+    prepare_hyperparams,
+    read_hyperparams,
+)
 
 REPO = Path(__file__).resolve().parent.parent
+from sb3_dsach.zoo_configs import CONFIG_DIR  # noqa: E402
+
 ALGO = "dsach"
 FREQ = 100
 EPISODE = 20  # short Pendulum episodes so that the monitor file tracks progress finely
@@ -42,7 +50,7 @@ def _train_cmd(log_dir: Path, timesteps: int, *extra: str) -> list[str]:
         "--env",
         "Pendulum-v1",
         "--conf-file",
-        str(REPO / "zoo_configs" / f"{ALGO}.yml"),
+        str(CONFIG_DIR / f"{ALGO}.yml"),
         "--timesteps",
         str(timesteps),
         "--seed",
@@ -117,7 +125,7 @@ def test_sigkill_then_resume_loses_at_most_one_interval(tmp_path):
     assert buffer_size == resumed_steps  # every counted transition is in the buffer
     assert f"{total} steps; model saved" in result.stdout
 
-    from sb3_dsach.training import algorithm_class
+    from sb3_dsach.workflow.training import algorithm_class
 
     model = algorithm_class(ALGO).load(log_dir / "model.zip", device="cpu", buffer_size=1)
     assert model.num_timesteps == total
@@ -140,7 +148,7 @@ def test_resume_falls_back_past_a_corrupt_checkpoint(tmp_path, capsys):
 
 
 def test_refuses_to_overwrite_and_resume_starts_a_new_run(tmp_path, capsys):
-    from sb3_dsach.checkpoint import CheckpointError
+    from sb3_dsach.workflow.checkpoint import CheckpointError
 
     # --resume on a run killed before its first checkpoint starts it from step 0.
     (tmp_path / "early" / "checkpoints").mkdir(parents=True)
@@ -186,9 +194,9 @@ def test_help_documents_the_options(capsys):
 def test_every_pendulum_config_builds_its_algorithm(algo):
     import gymnasium as gym
 
-    from sb3_dsach.training import algorithm_class
+    from sb3_dsach.workflow.training import algorithm_class
 
-    setup = prepare_hyperparams(read_hyperparams(REPO / "zoo_configs" / f"{algo}.yml", "Pendulum-v1"))
+    setup = prepare_hyperparams(read_hyperparams(CONFIG_DIR / f"{algo}.yml", "Pendulum-v1"))
     env = setup.env_wrapper(gym.make("Pendulum-v1"))
     kwargs = {**setup.algo_kwargs, "buffer_size": 10}
     model = algorithm_class(algo)(env=env, device="cpu", **kwargs)
@@ -201,10 +209,10 @@ def test_every_pendulum_config_builds_its_algorithm(algo):
 def test_every_multilane_config_builds_its_algorithm_with_the_papers_update_ratio(algo):
     import gymnasium as gym
 
-    from sb3_dsach.algorithms import algorithm_class
-    from sb3_dsach.prioritized import HierarchicalPrioritizedReplayBuffer
+    from sb3_dsach.replay.prioritized import HierarchicalPrioritizedReplayBuffer
+    from sb3_dsach.workflow.registry import algorithm_class
 
-    setup = prepare_hyperparams(read_hyperparams(REPO / "zoo_configs" / f"{algo}.yml", "multilane-v0"))
+    setup = prepare_hyperparams(read_hyperparams(CONFIG_DIR / f"{algo}.yml", "multilane-v0"))
     assert setup.n_timesteps == 4_000_000 and setup.env_kwargs == {}
     model = algorithm_class(algo)(env=gym.make("multilane-v0"), device="cpu", **{**setup.algo_kwargs, "buffer_size": 10})
     assert (model.train_freq.frequency, model.gradient_steps, model.batch_size) == (20, 1, 256)
@@ -217,7 +225,7 @@ def test_every_multilane_config_builds_its_algorithm_with_the_papers_update_rati
 def test_paper_config_maps_to_constructor_arguments():
     from torch import nn
 
-    setup = prepare_hyperparams(read_hyperparams(REPO / "zoo_configs" / "dsach.yml", "multilane-v0"))
+    setup = prepare_hyperparams(read_hyperparams(CONFIG_DIR / "dsach.yml", "multilane-v0"))
     assert setup.n_timesteps == 4_000_000  # 2e5 iterations x 20 env steps
     kwargs = setup.algo_kwargs
     assert (kwargs["train_freq"], kwargs["gradient_steps"], kwargs["batch_size"]) == (20, 1, 256)
@@ -249,9 +257,9 @@ def test_hyperparameter_handling_errors_and_schedules():
     with pytest.raises(ValueError, match="'exp_0.1' is not a number or lin_"):
         prepare_hyperparams({"n_timesteps": 10, "actor_learning_rate": "exp_0.1"})
     with pytest.raises(ValueError, match="no entry for 'CartPole-v1'"):
-        read_hyperparams(REPO / "zoo_configs" / "dsach.yml", "CartPole-v1")
+        read_hyperparams(CONFIG_DIR / "dsach.yml", "CartPole-v1")
     with pytest.raises(ValueError, match="unknown algorithm 'ppo'"):
-        from sb3_dsach.training import algorithm_class
+        from sb3_dsach.workflow.training import algorithm_class
 
         algorithm_class("ppo")
 

@@ -6,7 +6,7 @@ import matplotlib.image
 import numpy as np
 
 from sb3_dsach import DSACH
-from sb3_dsach.__main__ import main
+from sb3_dsach.workflow.cli import main
 
 
 def test_record_writes_mp4_with_frames_and_png_frames(tmp_path):

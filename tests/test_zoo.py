@@ -1,5 +1,5 @@
 """rl-zoo3 bridge: registration, optuna samplers, and tiny train / enjoy / record_video runs
-through rl-zoo3's own entry functions (``python -m sb3_dsach.zoo``)."""
+through rl-zoo3's own entry functions (``sb3-dsach zoo``)."""
 
 from __future__ import annotations
 
@@ -13,6 +13,8 @@ import optuna
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
+from sb3_dsach.zoo_configs import CONFIG_DIR  # noqa: E402
+
 # Tiny budget: 16-unit networks, 50 warm-up steps, 20-step Pendulum episodes.
 TINY = [
     "-params",
@@ -47,7 +49,7 @@ def _train_args(algo: str, n: int, *extra: str) -> list[str]:
         "--env",
         "Pendulum-v1",
         "--conf-file",
-        str(REPO / "zoo_configs" / f"{algo}.yml"),
+        str(CONFIG_DIR / f"{algo}.yml"),
         "-n",
         str(n),
         "--seed",
@@ -73,7 +75,7 @@ def test_register_patches_every_rl_zoo3_table():
     import rl_zoo3.train
 
     from sb3_dsach import DSAC, DSACH, DSACLag
-    from sb3_dsach.zoo import register_algorithms
+    from sb3_dsach.workflow.zoo import register_algorithms
 
     register_algorithms()
     for table in (rl_zoo3.ALGOS, rl_zoo3.train.ALGOS, rl_zoo3.enjoy.ALGOS, rl_zoo3.exp_manager.ALGOS):
@@ -92,9 +94,9 @@ def test_register_patches_every_rl_zoo3_table():
 def test_sampler_and_converter_agree_and_build_a_model(algo):
     import gymnasium as gym
 
-    from sb3_dsach.config_wrappers import PendulumCostWrapper
-    from sb3_dsach.training import algorithm_class
-    from sb3_dsach.zoo_hyperparams import HYPERPARAMS_CONVERTER, HYPERPARAMS_SAMPLER
+    from sb3_dsach.workflow.training import algorithm_class
+    from sb3_dsach.workflow.zoo_hyperparams import HYPERPARAMS_CONVERTER, HYPERPARAMS_SAMPLER
+    from sb3_dsach.wrappers import PendulumCostWrapper
 
     study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=1))
     for _ in range(3):
@@ -119,7 +121,7 @@ def test_killed_train_resumes_then_enjoy_and_video(tmp_path):
     import signal
     import time
 
-    from sb3_dsach.checkpoint import list_checkpoints
+    from sb3_dsach.workflow.checkpoint import list_checkpoints
 
     run = tmp_path / "logs" / "dsach" / "Pendulum-v1_1"
     process = subprocess.Popen(
@@ -203,8 +205,8 @@ def test_enjoy_loader_does_not_allocate_the_replay_buffer(tmp_path):
     import rl_zoo3
 
     from sb3_dsach import DSACH
-    from sb3_dsach.config_wrappers import PendulumCostWrapper
-    from sb3_dsach.zoo import register_algorithms
+    from sb3_dsach.workflow.zoo import register_algorithms
+    from sb3_dsach.wrappers import PendulumCostWrapper
 
     env = PendulumCostWrapper(gym.make("Pendulum-v1"))
     DSACH("MlpPolicy", env, buffer_size=1_000_000, policy_kwargs={"net_arch": [8]}, device="cpu").save(
@@ -277,7 +279,7 @@ def test_multilane_paper_config_through_rl_zoo3(tmp_path):
         "--env",
         "multilane-v0",
         "--conf-file",
-        str(REPO / "zoo_configs" / "dsach.yml"),
+        str(CONFIG_DIR / "dsach.yml"),
         "-n",
         "160",
         "-params",
@@ -296,10 +298,10 @@ def test_multilane_paper_config_through_rl_zoo3(tmp_path):
     ]
     _zoo(*args, cwd=tmp_path)
     config = (tmp_path / "logs" / "dsach" / "multilane-v0_1" / "multilane-v0" / "config.yml").read_text()
-    assert "sb3_dsach.prioritized.HierarchicalPrioritizedReplayBuffer" in config
+    assert "sb3_dsach.replay.prioritized.HierarchicalPrioritizedReplayBuffer" in config
 
     from sb3_dsach import DSACH
-    from sb3_dsach.prioritized import HierarchicalPrioritizedReplayBuffer
+    from sb3_dsach.replay.prioritized import HierarchicalPrioritizedReplayBuffer
 
     model = DSACH.load(
         tmp_path / "logs" / "dsach" / "multilane-v0_1" / "multilane-v0.zip", device="cpu", buffer_size=1

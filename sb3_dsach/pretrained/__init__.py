@@ -103,7 +103,7 @@ def load_pretrained(device: str = "auto", check_hash: bool = True) -> Any:
     :param device: torch device
     :param check_hash: compare the file's sha256 with the card's (a corrupt file is an error)
     """
-    from sb3_dsach.evaluation import load_model
+    from sb3_dsach.workflow.models import load_model
 
     path = pretrained_path()
     card = pretrained_card()

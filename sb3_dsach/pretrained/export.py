@@ -56,8 +56,8 @@ def export_model(
         adds the algorithm, the file size and its sha256
     :param algo: the model's algorithm (default: detected)
     """
-    from sb3_dsach.algorithms import algorithm_name
-    from sb3_dsach.evaluation import load_model
+    from sb3_dsach.workflow.models import load_model
+    from sb3_dsach.workflow.registry import algorithm_name
 
     model = load_model(model_path, algo, device="cpu")
     _clear_optimizers(model)
@@ -86,7 +86,7 @@ def export_model(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m sb3_dsach.pretrained.export", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="sb3-dsach export", description=__doc__.split("\n")[0])
     parser.add_argument("model", help="the trained model .zip")
     parser.add_argument("--card-json", default=None, help="JSON file with the card's fields (config, seed, ...)")
     parser.add_argument("--out", default=os.fspath(PRETRAINED_DIR), help="output folder (default: the package's pretrained/)")
@@ -101,5 +101,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(main())
+if __name__ == "__main__":  # python -m ...: errors as one line, like the sb3-dsach command
+    import sys
+
+    from sb3_dsach.workflow.cli_options import run_command
+
+    sys.exit(run_command("sb3-dsach export", main, sys.argv[1:]))

@@ -1,7 +1,12 @@
 """Tables for docs/results.md from the grid folder (run after `python -m sb3_dsach experiment` finished)."""
-import json, os, sys, glob, subprocess
+import json
+import os
+import sys
 from pathlib import Path
-import numpy as np, pandas as pd, torch
+
+import pandas as pd
+import torch
+
 torch.set_num_threads(1)
 OUT = Path(sys.argv[1] if len(sys.argv) > 1 else "/work/experiments/grid_1M")
 names = [f"{a}_seed{s}" for s in (0, 1) for a in ("dsac", "dsach", "dsaclag")]
@@ -22,8 +27,10 @@ for n in names:
         line += f" {c['mean_predicted']:.1f} | {c['mean_target']:.1f} | {c['correlation']:.2f} |" if c else " - | - | - |"
         print(line)
 print("## gradient balance (final models, visited states of 10 held-out scenarios)")
-from sb3_dsach.evaluation import load_model, held_out_seeds
-from sb3_dsach.critic_accuracy import critic_accuracy
+from sb3_dsach.workflow.critic_accuracy import critic_accuracy
+from sb3_dsach.workflow.evaluation import held_out_seeds
+from sb3_dsach.workflow.models import load_model
+
 for n in names:
     algo = n.split("_seed")[0]
     if algo == "dsac":

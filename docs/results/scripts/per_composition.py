@@ -1,12 +1,19 @@
 """What a hierarchical-PER batch is made of, against the buffer's share (from a grid checkpoint)."""
-import pickle, sys, json
-import numpy as np, torch
+import json
+import pickle
+import sys
+
+import numpy as np
+import torch
+
 torch.set_num_threads(1)
-from sb3_dsach.prioritized import EVENT_TYPES
+from sb3_dsach.replay.prioritized import EVENT_TYPES
+
 path = sys.argv[1]
 with open(path, "rb") as fh:
     buf = pickle.load(fh)
-from sb3_dsach.checkpoint import _expand_buffer
+from sb3_dsach.workflow.checkpoint import _expand_buffer
+
 buf = _expand_buffer(buf) if type(buf).__name__ == "_CompactReplayBuffer" else buf
 n = buf.size() * buf.n_envs
 ev = buf.event_types.reshape(-1)[:n]

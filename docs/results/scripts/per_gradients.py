@@ -1,10 +1,16 @@
 """Actor gradients on PER batches vs uniform batches of the same replay buffer (grid checkpoint)."""
-import pickle, sys, json
-import numpy as np, torch
+import json
+import pickle
+import sys
+
+import numpy as np
+import torch
+
 torch.set_num_threads(1)
-from sb3_dsach.checkpoint import _expand_buffer
-from sb3_dsach.evaluation import load_model
-from sb3_dsach.gradient_balance import gradient_balance
+from sb3_dsach.workflow.checkpoint import _expand_buffer
+from sb3_dsach.workflow.gradient_balance import gradient_balance
+from sb3_dsach.workflow.models import load_model
+
 model = load_model(sys.argv[1], "dsach")
 with open(sys.argv[2], "rb") as fh:
     buf = _expand_buffer(pickle.load(fh))

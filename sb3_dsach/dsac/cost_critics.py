@@ -1,0 +1,177 @@
+"""DSAC plus distributional cost critics: the base that DSACH and DSACLag share.
+
+It learns twin distributional *cost* critics from ``info["cost"]`` beside DSAC-T's reward
+critics (cost targets without entropy, the twin chosen by ``cost_critic_choice``), stores
+transitions in a cost-aware replay buffer, and gives the actor step its two gradients,
+``g_r`` and ``g_c`` (:meth:`CostCriticDSAC.actor_gradients`). How the actor combines them is
+the subclass's business: the harmonic gradient (DSACH) or a Lagrange multiplier (DSACLag).
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar, NamedTuple
+
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, ReplayBufferSamples
+
+from sb3_dsach.dsac.distributional import sample_return, select_target_twin
+from sb3_dsach.dsac.dsac import DSAC
+from sb3_dsach.dsac.policies import COST_CRITIC_CHOICES, DSACHMultiInputPolicy, DSACHPolicy
+from sb3_dsach.replay.cost_buffers import CostDictReplayBuffer, CostReplayBuffer
+
+__all__ = ["ActorGradients", "CostCriticDSAC"]
+
+
+class ActorGradients(NamedTuple):
+    """The actor's two gradients, flattened over its parameters, from one forward pass."""
+
+    #: ``g_r = grad mean(alpha log pi - Q_r)``
+    reward: th.Tensor
+    #: ``g_c = grad mean(Q_c)``
+    cost: th.Tensor
+    #: ``actor_loss_reward`` and ``actor_loss_cost`` for the logger
+    logs: dict[str, th.Tensor]
+    #: ``log pi(a|s)`` of the sampled actions, detached (the temperature step uses it)
+    log_prob: th.Tensor
+
+
+class CostCriticDSAC(DSAC):
+    """
+    :class:`~sb3_dsach.DSAC` plus twin distributional cost critics (ensemble members
+    ``n_critics .. 2 n_critics - 1`` of the critic); the base of DSACH and DSACLag.
+
+    Parameters are those of :class:`~sb3_dsach.DSAC`, passed by keyword, plus:
+
+    :param cost_critic_choice: which cost twin the cost targets and ``Q_c`` use, per sample:
+        ``"max"`` (pessimistic, default: the cost is not under-estimated) or ``"min"``
+
+    The replay buffer defaults to :class:`~sb3_dsach.replay.CostReplayBuffer`
+    (``CostDictReplayBuffer`` for ``Dict`` observations); an env without ``info["cost"]``
+    fails on its first step with a message naming the fix. n-step returns are not supported
+    (the cost buffer is one-step).
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        "MlpPolicy": DSACHPolicy,
+        "MultiInputPolicy": DSACHMultiInputPolicy,
+    }
+    policy: DSACHPolicy
+
+    def __init__(
+        self,
+        policy: str | type[DSACHPolicy],
+        env: GymEnv | str,
+        cost_critic_choice: str = "max",
+        _init_setup_model: bool = True,
+        **kwargs: Any,
+    ):
+        super().__init__(policy, env, _init_setup_model=False, **kwargs)
+        self.cost_critic_choice = cost_critic_choice
+        if _init_setup_model:
+            self._setup_model()
+
+    def _check_arguments(self) -> None:
+        super()._check_arguments()
+        if self.cost_critic_choice not in COST_CRITIC_CHOICES:
+            raise ValueError(
+                f"cost_critic_choice must be one of {COST_CRITIC_CHOICES}, got {self.cost_critic_choice!r}"
+            )
+        if self.n_steps != 1:
+            raise ValueError(
+                f"{type(self).__name__} does not support n-step returns (the cost buffer is one-step), "
+                f"got n_steps={self.n_steps}"
+            )
+
+    def _setup_model(self) -> None:
+        if self.replay_buffer_class is None:
+            dict_obs = isinstance(self.observation_space, spaces.Dict)
+            self.replay_buffer_class = CostDictReplayBuffer if dict_obs else CostReplayBuffer
+        super()._setup_model()
+        self.policy.cost_critic_choice = self.cost_critic_choice  # Q_c is the same in training and outside
+
+    # ------------------------------------------------------------------ critic step
+    def _critic_targets(
+        self,
+        replay_data: ReplayBufferSamples,
+        next_mean: th.Tensor,
+        next_std: th.Tensor,
+        next_log_prob: th.Tensor,
+        ent_coef: th.Tensor,
+    ) -> tuple[th.Tensor, th.Tensor]:
+        """Targets of all members ``(n_members, batch)``: reward rows with entropy, cost rows without."""
+        costs = getattr(replay_data, "costs", None)
+        if costs is None:
+            raise TypeError(
+                f"{type(self).__name__} needs a replay buffer whose samples carry `.costs` (e.g. "
+                f"sb3_dsach.replay.CostReplayBuffer), got samples of type {type(replay_data).__name__} "
+                f"from {type(self.replay_buffer).__name__}"
+            )
+        r_idx, c_idx = self.policy.reward_members, self.policy.cost_members
+        n = self.policy.n_critics
+        target_q_r, target_z_r = super()._critic_targets(
+            replay_data, next_mean[r_idx], next_std[r_idx], next_log_prob, ent_coef
+        )
+        not_done = ((1.0 - replay_data.dones) * self.gamma).squeeze(-1)
+        mu_c, sigma_c = select_target_twin(next_mean[c_idx], next_std[c_idx], self.cost_critic_choice)
+        z_c = sample_return(mu_c, sigma_c, noise_clip=self.clip_factor)
+        costs = costs.squeeze(-1)
+        target_q_c, target_z_c = costs + not_done * mu_c, costs + not_done * z_c
+
+        def rows(reward_row: th.Tensor, cost_row: th.Tensor) -> th.Tensor:
+            return th.cat([reward_row.expand(n, -1), cost_row.expand(n, -1)])
+
+        return rows(target_q_r, target_q_c), rows(target_z_r, target_z_c)
+
+    def _critic_log_values(
+        self, losses: th.Tensor, mean: th.Tensor, std_bar: th.Tensor
+    ) -> dict[str, th.Tensor]:
+        logs = super()._critic_log_values(losses, mean, std_bar)
+        c_idx = self.policy.cost_members
+        logs.update(
+            cost_critic_loss=losses[c_idx].sum(),
+            q_cost=self.policy.cost_q(mean).mean(),
+            cost_critic_std=std_bar[c_idx].mean(),
+        )
+        return logs
+
+    # ------------------------------------------------------------------ actor gradients
+    def actor_gradients(self, obs: th.Tensor, ent_coef: th.Tensor | None = None) -> ActorGradients:
+        """Flattened ``g_r = grad mean(alpha log pi - Q_r)`` and ``g_c = grad mean(Q_c)`` at states ``obs``.
+
+        The critics are differentiated once with respect to two copies of the action
+        (one feeding the reward twins, one the cost twins); the two gradients then flow
+        back through the actor with one ``autograd.grad`` call each. Nothing is updated.
+
+        :param obs: a batch of observations (tensor on ``self.device``)
+        :param ent_coef: the temperature alpha (default: the current one)
+        """
+        ent_coef = self._ent_coef() if ent_coef is None else ent_coef
+        actions_pi, log_prob = self.actor.action_log_prob(obs)
+        n, batch = self.policy.n_critics, actions_pi.shape[0]
+        a_r = actions_pi.detach().requires_grad_(True)
+        a_c = actions_pi.detach().requires_grad_(True)
+        members_actions = th.cat([a_r.unsqueeze(0).expand(n, -1, -1), a_c.unsqueeze(0).expand(n, -1, -1)])
+        mean_pi, _ = self.critic(obs, members_actions)
+        q_r, q_c = self.policy.reward_q(mean_pi), self.policy.cost_q(mean_pi)
+        dq_r, dq_c = th.autograd.grad(q_c.mean() - q_r.mean(), [a_r, a_c])  # d(-mean Q_r)/da, d(mean Q_c)/da
+
+        params = self._actor_params
+        d_log_prob = (ent_coef / batch).expand(batch)  # d mean(alpha log pi) / d log pi
+        g_r = th.autograd.grad(
+            [actions_pi, log_prob],
+            params,
+            grad_outputs=[dq_r, d_log_prob],
+            retain_graph=True,
+            materialize_grads=True,
+        )
+        g_c = th.autograd.grad(actions_pi, params, grad_outputs=dq_c, materialize_grads=True)
+        flat_r = th.cat([g.reshape(-1) for g in g_r])
+        flat_c = th.cat([g.reshape(-1) for g in g_c])
+        with th.no_grad():
+            logs = {
+                "actor_loss_reward": (ent_coef * log_prob - q_r).mean(),
+                "actor_loss_cost": q_c.mean(),
+            }
+        return ActorGradients(flat_r, flat_c, logs, log_prob.detach())

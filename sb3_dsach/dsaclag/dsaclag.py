@@ -1,0 +1,152 @@
+"""DSACLag: the Lagrangian safe-RL baseline on DSAC-T (ALGORITHM.md section 5)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, TypeVar
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
+
+from sb3_dsach.dsac.cost_critics import CostCriticDSAC
+from sb3_dsach.dsac.policies import DSACHPolicy
+from sb3_dsach.dsaclag.lagrangian import LagrangeMultiplier, PIDLagrangian
+from sb3_dsach.replay.cost_buffers import costs_from_infos
+
+__all__ = ["DSACLag"]
+
+SelfDSACLag = TypeVar("SelfDSACLag", bound="DSACLag")
+
+LAGRANGIAN_METHODS = ("dual", "pid")
+
+
+class DSACLag(CostCriticDSAC):
+    """
+    Lagrangian safe DSAC: the reward and cost critics of :class:`~sb3_dsach.DSACH`, and the
+    actor loss ``(alpha log pi - Q_r + lambda_L Q_c) / (1 + lambda_L)`` with a multiplier
+    ``lambda_L >= 0`` learned by dual ascent on ``J_c - cost_limit``, ``J_c`` the mean cost
+    of the episodes finished since the last update (OmniSafe's and FSRL's ``SACLag``), or
+    by the PID-Lagrangian controller of Stooke et al. (2020) with ``lagrangian_method="pid"``.
+    Dividing by ``1 + lambda_L`` keeps the actor's step size bounded as ``lambda_L`` grows.
+
+    A sibling of :class:`~sb3_dsach.DSACH` over the same cost critics
+    (:class:`~sb3_dsach.dsac.CostCriticDSAC`). Parameters are those of ``CostCriticDSAC``
+    (DSAC's, by keyword, and ``cost_critic_choice``) plus:
+
+    :param cost_limit: threshold ``d`` on the mean (undiscounted) episode cost
+    :param lagrangian_method: ``"dual"`` (projected gradient ascent) or ``"pid"``
+    :param lagrangian_lr: ascent step size of the ``"dual"`` rule
+    :param lagrangian_init: initial multiplier ``lambda_L >= 0``
+    :param pid_gains: ``(kp, ki, kd)`` of the ``"pid"`` rule
+    :param lagrangian_max: optional upper bound on ``lambda_L``
+    """
+
+    policy: DSACHPolicy
+
+    def __init__(
+        self,
+        policy: str | type[DSACHPolicy],
+        env: GymEnv | str,
+        cost_limit: float = 25.0,
+        lagrangian_method: str = "dual",
+        lagrangian_lr: float = 0.01,
+        lagrangian_init: float = 0.0,
+        pid_gains: tuple[float, float, float] = (0.05, 0.01, 0.01),
+        lagrangian_max: float | None = None,
+        _init_setup_model: bool = True,
+        **kwargs: Any,
+    ):
+        super().__init__(policy, env, _init_setup_model=False, **kwargs)
+        self.cost_limit = cost_limit
+        self.lagrangian_method = lagrangian_method
+        self.lagrangian_lr = lagrangian_lr
+        self.lagrangian_init = lagrangian_init
+        self.pid_gains = tuple(pid_gains)
+        self.lagrangian_max = lagrangian_max
+        if _init_setup_model:
+            self._setup_model()
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        if getattr(self, "lagrangian", None) is not None:  # restored by load(): keep its state
+            return
+        if self.lagrangian_method == "dual":
+            self.lagrangian: LagrangeMultiplier | PIDLagrangian = LagrangeMultiplier(
+                self.cost_limit, lr=self.lagrangian_lr, init=self.lagrangian_init, max_value=self.lagrangian_max
+            )
+        elif self.lagrangian_method == "pid":
+            if len(self.pid_gains) != 3:
+                raise ValueError(f"pid_gains must be (kp, ki, kd), got {self.pid_gains!r}")
+            kp, ki, kd = self.pid_gains
+            self.lagrangian = PIDLagrangian(
+                self.cost_limit, kp, ki, kd, init=self.lagrangian_init, max_value=self.lagrangian_max
+            )
+        else:
+            raise ValueError(f"lagrangian_method must be one of {LAGRANGIAN_METHODS}, got {self.lagrangian_method!r}")
+        self._running_episode_cost = np.zeros(self.n_envs)
+        self._finished_episode_costs: list[float] = []
+
+    # ------------------------------------------------------------ episode costs
+    def _update_info_buffer(self, infos: list[dict[str, Any]], dones: np.ndarray | None = None) -> None:
+        """Accumulate ``info["cost"]`` per env; an episode's total joins the next multiplier update."""
+        super()._update_info_buffer(infos, dones)
+        if dones is None:  # called without dones at the start of learn(): nothing to add
+            return
+        self._running_episode_cost += costs_from_infos(infos, self.n_envs)
+        for i in np.flatnonzero(dones):
+            self._finished_episode_costs.append(float(self._running_episode_cost[i]))
+            self._running_episode_cost[i] = 0.0
+
+    def _update_multiplier(self) -> None:
+        if self._finished_episode_costs:
+            episode_cost = float(np.mean(self._finished_episode_costs))
+            self._finished_episode_costs.clear()
+            self.lagrangian.update(episode_cost)
+            self.logger.record("train/episode_cost", episode_cost)
+        self.logger.record("train/lagrange_multiplier", self.lagrangian.value)
+
+    def train(self, gradient_steps: int, batch_size: int = 64) -> None:
+        self._update_multiplier()
+        super().train(gradient_steps, batch_size)
+
+    # ------------------------------------------------------------------ actor step
+    def _actor_step(self, obs: th.Tensor, ent_coef: th.Tensor) -> dict[str, th.Tensor]:
+        """``min E[(alpha log pi - Q_r + lambda_L Q_c) / (1 + lambda_L)]`` with the critics frozen."""
+        actions_pi, log_prob = self.actor.action_log_prob(obs)
+        mean_pi, _ = self.critic(obs, actions_pi)
+        q_r, q_c = self.policy.reward_q(mean_pi), self.policy.cost_q(mean_pi)
+        lam = float(self.lagrangian.value)
+        if not math.isfinite(lam):
+            raise FloatingPointError(f"Lagrange multiplier became {lam!r}")
+        reward_loss = (ent_coef * log_prob - q_r).mean()
+        cost_loss = q_c.mean()
+        actor_loss = (reward_loss + lam * cost_loss) / (1.0 + lam)
+        self.actor.optimizer.zero_grad(set_to_none=True)
+        actor_loss.backward(inputs=self._actor_params)  # no gradient into the critics
+        self.actor.optimizer.step()
+        logs = {
+            "actor_loss": actor_loss.detach(),
+            "actor_loss_reward": reward_loss.detach(),
+            "actor_loss_cost": cost_loss.detach(),
+        }
+        logs.update(self._temperature_step(log_prob.detach()))
+        return logs
+
+    def learn(
+        self: SelfDSACLag,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 4,
+        tb_log_name: str = "DSACLag",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfDSACLag:
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )

@@ -1,0 +1,100 @@
+"""Loading a saved model to *run* it (evaluate, enjoy, record, export): the one place that does it.
+
+``DSACH.load(path)`` rebuilds the model with its saved ``buffer_size`` (1e6 transitions of a
+93-float observation is about 0.75 GB for observations alone), which a policy that only acts
+never uses. Loading with ``buffer_size=1`` keeps the weights and every other setting.
+:func:`load_model` adds the algorithm's detection from the file (:func:`detect_algo`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import zipfile
+from typing import Any
+
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+from sb3_dsach.workflow.registry import ALGORITHMS, algorithm_class
+
+#: keyword arguments that make an off-policy algorithm's ``load`` allocate a 1-transition buffer
+INFERENCE_LOAD_KWARGS: dict[str, Any] = {"buffer_size": 1, "optimize_memory_usage": False}
+
+__all__ = ["INFERENCE_LOAD_KWARGS", "detect_algo", "load_for_inference", "load_model"]
+
+
+def load_for_inference(
+    path: Any,
+    algo_class: type[BaseAlgorithm],
+    env: Any = None,
+    device: str = "auto",
+    custom_objects: dict[str, Any] | None = None,
+    **kwargs: Any,
+) -> BaseAlgorithm:
+    """``algo_class.load(path, ...)`` with a 1-transition replay buffer for off-policy algorithms.
+
+    :param path: the model ``.zip`` (or a file object holding one)
+    :param algo_class: e.g. ``DSACH``, ``DSAC`` or SB3's ``SAC``
+    :param env: optional env (needed only to keep acting through ``model.env``)
+    :param device: torch device
+    :param custom_objects: as in SB3's ``load``
+    :param kwargs: further attributes to override, as in SB3's ``load``
+    """
+    if issubclass(algo_class, OffPolicyAlgorithm):
+        for key, value in INFERENCE_LOAD_KWARGS.items():
+            kwargs.setdefault(key, value)
+    return algo_class.load(path, env=env, device=device, custom_objects=custom_objects, **kwargs)
+
+
+def _saved_data(path: str | os.PathLike) -> dict[str, Any]:
+    try:
+        with zipfile.ZipFile(path) as archive:
+            return json.loads(archive.read("data").decode())
+    except (OSError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
+        raise ValueError(f"{os.fspath(path)!r} is not a readable SB3 model zip ({exc})") from exc
+
+
+def detect_algo(path: str | os.PathLike) -> str:
+    """The algorithm of a saved SB3 zip, from the constructor parameters only it stores.
+
+    DSACLag stores ``cost_limit``, DSACH ``harmonic_rho`` and no ``cost_limit``, DSAC neither; each
+    rule excludes the others, so the answer does not depend on the order of the checks.
+    """
+    data = _saved_data(path)
+    policy_module = str(data.get("policy_class", {}).get("__module__", ""))
+    own = policy_module.startswith("sb3_dsach")
+    lagrangian, harmonic = "cost_limit" in data, "harmonic_rho" in data  # (DSACLag files of 0.1 also hold harmonic_rho)
+    candidates = {
+        "dsaclag": own and lagrangian,
+        "dsach": own and harmonic and not lagrangian,
+        "dsac": own and not harmonic and not lagrangian,
+        "sac": policy_module.startswith("stable_baselines3.sac"),
+    }
+    found = [name for name, match in candidates.items() if match]
+    if len(found) != 1:
+        raise ValueError(
+            f"cannot tell the algorithm of {os.fspath(path)!r} (policy module {policy_module!r}); "
+            f"pass --algo {'|'.join(ALGORITHMS)}"
+        )
+    return found[0]
+
+
+def load_model(path: Any, algo: str | None = None, device: str = "auto") -> Any:
+    """Load a saved model for inference, without allocating its full replay buffer.
+
+    :param path: a .zip path (``.zip`` may be left off) or a file-like object holding one
+    :param algo: one of dsach, dsac, dsaclag, sac; default: detected from the file
+    :param device: torch device
+    """
+    if isinstance(path, (str, os.PathLike)):
+        path = os.fspath(path)
+        if not os.path.exists(path) and os.path.exists(path + ".zip"):
+            path = path + ".zip"
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f"model file {path!r} does not exist")
+    if algo is None:
+        if not isinstance(path, str):
+            raise ValueError("algo is required when loading from a file object")
+        algo = detect_algo(path)
+    return load_for_inference(path, algorithm_class(algo), device=device)

@@ -1,0 +1,53 @@
+# rl-zoo3 hyper-parameters for the Lagrangian baseline (sb3_dsach.DSACLag): DSAC-H's critics,
+# actor loss (alpha log pi - Q_r + lambda_L Q_c) / (1 + lambda_L), lambda_L by dual ascent.
+#   sb3-dsach zoo train --algo dsaclag --env Pendulum-v1 --conf-file zoo_configs/dsaclag.yml
+#
+multilane-v0:
+  # Everything as in dsach.yml (the paper's values; see the comments there) except the actor
+  # update: the Lagrangian replaces the harmonic gradient.
+  n_timesteps: !!float 4e6           # 2e5 iterations x 20 env steps (paper budget)
+  policy: 'MlpPolicy'
+  # The paper's constraint is J_c <= 0 on non-negative costs, which a multiplier cannot reach
+  # with multilane-v0's per-step shaping costs (0.3-0.7 per step for the policies seen so far,
+  # terminal penalties included). The budget is therefore a modelling choice of this study:
+  # 100 per episode, about 0.25 per step over a 400-step training episode. One collision
+  # (+100) or out-of-area exit (+400) alone uses up the budget.
+  cost_limit: 100.0
+  lagrangian_method: 'dual'          # projected gradient ascent on (mean episode cost - cost_limit)
+  lagrangian_lr: 0.005               # a violation of 100 raises lambda_L by 0.5 per update
+  train_freq: 20
+  gradient_steps: 1
+  batch_size: 256
+  learning_rate: !!float 1e-4        # critics (reward and cost)
+  actor_learning_rate: !!float 3e-4
+  alpha_learning_rate: !!float 3e-4
+  gamma: 0.99
+  tau: 0.005
+  policy_delay: 2
+  ent_coef: 'auto'
+  target_entropy: 'auto'
+  buffer_size: 1000000
+  learning_starts: 10000
+  replay_buffer_class: sb3_dsach.replay.prioritized.HierarchicalPrioritizedReplayBuffer
+  policy_kwargs: "dict(net_arch=[256, 256, 256], activation_fn=nn.GELU)"
+
+Pendulum-v1:
+  n_timesteps: 20000
+  policy: 'MlpPolicy'
+  env_wrapper:                       # info["cost"] = 1 when |theta_dot| > 5 rad/s (swing-up needs ~7.7)
+    - sb3_dsach.wrappers.PendulumCostWrapper: {limit: 5.0}
+  cost_limit: 10.0                   # at most 10 of the 200 steps of an episode above 5 rad/s
+  lagrangian_method: 'dual'          # projected gradient ascent on J_c - cost_limit
+  lagrangian_lr: 0.01                # ascent step per update of lambda_L
+  train_freq: 1
+  gradient_steps: 1
+  batch_size: 256
+  learning_rate: !!float 1e-3        # critics
+  actor_learning_rate: !!float 1e-3
+  alpha_learning_rate: !!float 1e-3
+  gamma: 0.99
+  tau: 0.005
+  policy_delay: 2
+  buffer_size: 100000
+  learning_starts: 1000              # five episodes of random actions
+  policy_kwargs: "dict(net_arch=[256, 256])"
