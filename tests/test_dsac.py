@@ -75,22 +75,21 @@ def test_default_architecture_is_dsac_t() -> None:
 
 def test_policy_delay_and_targets() -> None:
     model = DSAC("MlpPolicy", "Pendulum-v1", policy_delay=2, seed=0, **SMALL)
-    model.learn(60)  # fills the buffer past learning_starts
-    actor0, critic0 = flat_params(model.actor), flat_params(model.critic)
-    actor_t0, critic_t0 = flat_params(model.actor_target), flat_params(model.critic_target)
-    n0 = model._n_updates
-    steps_to_actor = 1 if (n0 + 1) % 2 == 0 else 2
-    model.train(steps_to_actor - 1 if steps_to_actor == 2 else 0, 32)
-    if steps_to_actor == 2:  # one critic-only step first
-        assert th.equal(flat_params(model.actor), actor0)
-        assert th.equal(flat_params(model.critic_target), critic_t0)
-        assert not th.equal(flat_params(model.critic), critic0)
-    model.train(1, 32)  # this one updates the actor, alpha and the targets
-    assert not th.equal(flat_params(model.actor), actor0)
-    assert not th.equal(flat_params(model.actor_target), actor_t0)
-    assert not th.equal(flat_params(model.critic_target), critic_t0)
-    # Polyak with tau = 0.005: targets move a little toward the online nets
-    assert (flat_params(model.actor_target) - actor_t0).abs().max() < 0.05
+    model.learn(60)  # fills the buffer past learning_starts; SB3's update count may end on either parity
+    kinds = []
+    for _ in range(2):  # two consecutive critic updates: one is critic-only, the other also moves the actor
+        actor0, critic0 = flat_params(model.actor), flat_params(model.critic)
+        actor_t0, critic_t0 = flat_params(model.actor_target), flat_params(model.critic_target)
+        model.train(1, 32)
+        actor_step = model._n_updates % 2 == 0
+        kinds.append(actor_step)
+        assert not th.equal(flat_params(model.critic), critic0)  # the critics learn at every update
+        assert th.equal(flat_params(model.actor), actor0) != actor_step
+        assert th.equal(flat_params(model.actor_target), actor_t0) != actor_step  # targets move with the actor
+        assert th.equal(flat_params(model.critic_target), critic_t0) != actor_step
+        if actor_step:  # Polyak with tau = 0.005: targets move a little toward the online nets
+            assert (flat_params(model.actor_target) - actor_t0).abs().max() < 0.05
+    assert sorted(kinds) == [False, True]
 
 
 def test_running_std_follows_batch_std() -> None:
