@@ -87,7 +87,9 @@ def test_actor_step_applies_the_harmonic_gradient(trained: DSACH) -> None:
     obs = trained.replay_buffer.sample(32).observations
     alpha = trained._ent_coef()
     th.manual_seed(2)
-    g_r, g_c, _, _ = trained.actor_gradients(obs, alpha)
+    g_r, g_c, _, _ = trained.actor_gradients(
+        obs, alpha, cost_threshold=trained.cost_threshold(), normalize_cost=trained.normalize_cost_gradient
+    )
     expected = harmonic_gradient(g_r, g_c, lam=trained.cost_weight, rho=trained.harmonic_rho)
     state = {k: v.clone() for k, v in trained.actor.state_dict().items()}
     opt_state = trained.actor.optimizer.state_dict()
@@ -100,7 +102,10 @@ def test_actor_step_applies_the_harmonic_gradient(trained: DSACH) -> None:
 
 
 def test_rho_zero_is_the_weighted_sum_of_gradients() -> None:
-    model = DSACH("MlpPolicy", cost_env(), seed=0, harmonic_rho=0.0, cost_weight=2.0, **SMALL)
+    model = DSACH(
+        "MlpPolicy", cost_env(), seed=0, harmonic_rho=0.0, cost_weight=2.0, cost_budget=None,
+        normalize_cost_gradient=False, **SMALL,
+    )
     model.learn(60)
     obs = model.replay_buffer.sample(32).observations
     alpha = model._ent_coef()
@@ -207,6 +212,11 @@ def test_same_seed_same_updates() -> None:
         ({"harmonic_max_iter": -2}, "harmonic_max_iter must be an integer >= 0, got -2"),
         ({"cost_critic_choice": "mean"}, "cost_critic_choice must be one of \\('max', 'min'\\), got 'mean'"),
         ({"n_steps": 3}, "DSACH does not support n-step returns"),
+        ({"cost_budget": -0.1}, "cost_budget must be None or a finite number >= 0, got -0.1"),
+        ({"cost_budget": "low"}, "cost_budget must be None or a finite number >= 0, got 'low'"),
+        ({"cost_budget": float("inf")}, "cost_budget must be None or a finite number >= 0, got inf"),
+        ({"normalize_cost_gradient": "yes"}, "normalize_cost_gradient must be True or False, got 'yes'"),
+        ({"normalize_cost": 1}, "normalize_cost must be True or False, got 1"),
     ],
 )
 def test_invalid_arguments_raise(kwargs: dict, match: str) -> None:

@@ -137,7 +137,13 @@ class CostCriticDSAC(DSAC):
         return logs
 
     # ------------------------------------------------------------------ actor gradients
-    def actor_gradients(self, obs: th.Tensor, ent_coef: th.Tensor | None = None) -> ActorGradients:
+    def actor_gradients(
+        self,
+        obs: th.Tensor,
+        ent_coef: th.Tensor | None = None,
+        cost_threshold: float | None = None,
+        normalize_cost: bool = False,
+    ) -> ActorGradients:
         """Flattened ``g_r = grad mean(alpha log pi - Q_r)`` and ``g_c = grad mean(Q_c)`` at states ``obs``.
 
         The critics are differentiated once with respect to two copies of the action
@@ -146,6 +152,11 @@ class CostCriticDSAC(DSAC):
 
         :param obs: a batch of observations (tensor on ``self.device``)
         :param ent_coef: the temperature alpha (default: the current one)
+        :param cost_threshold: a cost budget ``d`` on ``Q_c``: ``g_c = grad mean(max(Q_c - d, 0))``,
+            so states whose ``Q_c`` is within the budget give no cost gradient (``None``: ``mean(Q_c)``)
+        :param normalize_cost: multiply the cost side's action gradients by
+            ``k = ||dQ_r/da|| / ||dQ_c/da||`` (Frobenius norms over the batch, ``Q_c`` before the
+            budget), which makes ``g_c`` independent of the cost's units (``k = 0`` if ``dQ_c/da = 0``)
         """
         ent_coef = self._ent_coef() if ent_coef is None else ent_coef
         actions_pi, log_prob = self.actor.action_log_prob(obs)
@@ -156,6 +167,18 @@ class CostCriticDSAC(DSAC):
         mean_pi, _ = self.critic(obs, members_actions)
         q_r, q_c = self.policy.reward_q(mean_pi), self.policy.cost_q(mean_pi)
         dq_r, dq_c = th.autograd.grad(q_c.mean() - q_r.mean(), [a_r, a_c])  # d(-mean Q_r)/da, d(mean Q_c)/da
+        extra_logs: dict[str, th.Tensor] = {}
+        if normalize_cost:
+            with th.no_grad():
+                norm_c = th.linalg.vector_norm(dq_c)
+                scale = th.where(norm_c > 0, th.linalg.vector_norm(dq_r) / norm_c.clamp_min(1e-30), 0.0)
+            dq_c = dq_c * scale
+            extra_logs["cost_grad_scale"] = scale
+        if cost_threshold is not None:
+            with th.no_grad():
+                over = (q_c.detach() > cost_threshold).to(dq_c.dtype)  # d mean(relu(Q_c - d))/da = 1[Q_c > d] dQ_c/da
+            dq_c = dq_c * over.reshape(-1, *([1] * (dq_c.dim() - 1)))
+            extra_logs["cost_over_budget"] = over.mean()
 
         params = self._actor_params
         d_log_prob = (ent_coef / batch).expand(batch)  # d mean(alpha log pi) / d log pi
@@ -173,5 +196,6 @@ class CostCriticDSAC(DSAC):
             logs = {
                 "actor_loss_reward": (ent_coef * log_prob - q_r).mean(),
                 "actor_loss_cost": q_c.mean(),
+                **extra_logs,
             }
         return ActorGradients(flat_r, flat_c, logs, log_prob.detach())

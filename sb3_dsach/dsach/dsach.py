@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 from typing import Any, TypeVar
 
+import numpy as np
 import torch as th
-from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, ReplayBufferSamples, Schedule
 
 from sb3_dsach.dsac.cost_critics import CostCriticDSAC
 from sb3_dsach.dsac.policies import DSACHPolicy
@@ -29,13 +30,40 @@ class DSACH(CostCriticDSAC):
     (:func:`sb3_dsach.harmonic.harmonic_gradient`).
 
     Parameters are those of :class:`~sb3_dsach.dsac.CostCriticDSAC` (DSAC's, by keyword, and
-    ``cost_critic_choice``; the paper's learning rates are the defaults: critics 1e-4, actor
-    3e-4, alpha 3e-4) plus:
+    ``cost_critic_choice``) plus the ones below. The defaults serve a user's own env with a
+    cost in ``info["cost"]`` (docs/algorithm.md, "Choosing rho, lambda and the budget"):
+    SB3 SAC's update budget (every learning rate 3e-4, ``policy_delay=1``), a cost budget and
+    costs in units of the largest one seen. The paper's values (critic lr 1e-4, ``policy_delay=2``, ``cost_budget=None``,
+    ``normalize_cost=False``, ``normalize_cost_gradient=False``, for 2e5 iterations of 20 env
+    steps) are set in full by ``zoo_configs/dsach.yml`` (multilane-v0). A model saved before
+    these options existed loads with them at these defaults; pass the paper's values to
+    ``DSACH.load(..., cost_budget=None, normalize_cost=False, normalize_cost_gradient=False)``
+    to continue training it as before.
 
     :param harmonic_rho: harmonic constant rho in [0, 1): radius of the trust ball around
         ``g0 = g_r + cost_weight * g_c`` relative to ``||g0||``; 0 gives the plain weighted sum
     :param cost_weight: the harmonic lambda >= 0, the nominal weight of the cost gradient in ``g0``
+        (with ``normalize_cost`` lambda is the reward worth one cost of the largest size seen)
     :param harmonic_max_iter: bound on the refinement iterations of the exact ``w`` solver
+    :param cost_budget: the cost budget ``b >= 0`` in units of the largest per-step cost
+        collected so far, ``c_max`` (:attr:`cost_scale`): the actor's cost objective is
+        ``mean(max(Q_c - b c_max, 0))``, so a state whose discounted cost-to-go is within
+        ``b c_max`` gets no cost gradient. For a 0/1 event cost (a crash) ``b`` is a discounted
+        event probability. Until a non-zero cost has been collected there is no cost gradient.
+        ``None``: the paper's ``mean(Q_c)``
+    :param normalize_cost: the cost critics learn ``c / c_max`` (costs in units of the largest
+        one collected so far), so that the cost's units (1, 100 or 400 per crash) change
+        nothing in training; ``Q_c`` (``policy.cost_value``, ``train/q_cost``) is then in those
+        units (:meth:`cost_value_unit`). ``False``: the paper's raw costs
+    :param normalize_cost_gradient: scale the cost side's action gradient ``dQ_c/da`` by
+        ``||dQ_r/da|| / ||dQ_c/da||`` (batch norms) before the harmonic solve, so that
+        ``cost_weight`` weighs the two sides independently of the reward's and the cost's
+        scales. Off by default: it also erases how much reward a unit of cost is worth, and on
+        Pendulum it stalls the swing-up (docs/algorithm.md); ``False``: the paper's raw ``g_c``
+    :param learning_rate: the critics' learning rate (default 3e-4, SB3 SAC's; paper: 1e-4)
+    :param actor_learning_rate: the actor's learning rate (3e-4)
+    :param alpha_learning_rate: the temperature's learning rate (3e-4)
+    :param policy_delay: critic steps per actor step (default 1, SB3 SAC's; paper: 2)
     """
 
     def __init__(
@@ -45,13 +73,34 @@ class DSACH(CostCriticDSAC):
         harmonic_rho: float = 0.9,
         cost_weight: float = 1.0,
         harmonic_max_iter: int = 20,
+        cost_budget: float | None = 0.1,
+        normalize_cost: bool = True,
+        normalize_cost_gradient: bool = False,
+        learning_rate: float | Schedule = 3e-4,
+        actor_learning_rate: float | Schedule = 3e-4,
+        alpha_learning_rate: float | Schedule = 3e-4,
+        policy_delay: int = 1,
         _init_setup_model: bool = True,
         **kwargs: Any,
     ):
-        super().__init__(policy, env, _init_setup_model=False, **kwargs)
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            actor_learning_rate=actor_learning_rate,
+            alpha_learning_rate=alpha_learning_rate,
+            policy_delay=policy_delay,
+            _init_setup_model=False,
+            **kwargs,
+        )
         self.harmonic_rho = harmonic_rho
         self.cost_weight = cost_weight
         self.harmonic_max_iter = harmonic_max_iter
+        self.cost_budget = cost_budget
+        self.normalize_cost = normalize_cost
+        self.normalize_cost_gradient = normalize_cost_gradient
+        #: largest ``|info["cost"]|`` collected so far (the unit of ``cost_budget``)
+        self.cost_scale = 0.0
         if _init_setup_model:
             self._setup_model()
 
@@ -69,6 +118,64 @@ class DSACH(CostCriticDSAC):
             or self.harmonic_max_iter < 0
         ):
             raise ValueError(f"harmonic_max_iter must be an integer >= 0, got {self.harmonic_max_iter!r}")
+        budget = self.cost_budget
+        if budget is not None and (
+            isinstance(budget, bool) or not isinstance(budget, (int, float)) or not (0.0 <= budget < math.inf)
+        ):
+            raise ValueError(f"cost_budget must be None or a finite number >= 0, got {budget!r}")
+        for name in ("normalize_cost", "normalize_cost_gradient"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+
+    def _update_info_buffer(self, infos: list[dict[str, Any]], dones: np.ndarray | None = None) -> None:
+        """SB3's episode statistics, plus the running ``cost_scale = max |info["cost"]|`` (host side, no sync)."""
+        super()._update_info_buffer(infos, dones)
+        for info in infos:
+            cost = info.get("cost")
+            if cost is not None and math.isfinite(float(cost)):
+                self.cost_scale = max(self.cost_scale, abs(float(cost)))
+
+    def load_replay_buffer(self, path: Any, truncate_last_traj: bool = True) -> None:
+        """SB3's, plus ``cost_scale`` raised to the largest cost stored in the loaded buffer."""
+        super().load_replay_buffer(path, truncate_last_traj)
+        buffer = self.replay_buffer
+        size = buffer.buffer_size if getattr(buffer, "full", False) else getattr(buffer, "pos", 0)
+        costs = getattr(buffer, "costs", None)
+        if costs is not None and size > 0:
+            self.cost_scale = max(getattr(self, "cost_scale", 0.0), float(np.abs(costs[:size]).max()))
+
+    def cost_value_unit(self) -> float:
+        """What one unit of ``Q_c`` is in the env's cost units: ``cost_scale`` with
+        ``normalize_cost`` (once a cost was collected), else 1."""
+        scale = getattr(self, "cost_scale", 0.0)
+        return scale if getattr(self, "normalize_cost", False) and scale > 0.0 else 1.0
+
+    def cost_threshold(self) -> float | None:
+        """The budget on the critic's ``Q_c``, ``cost_budget * c_max`` in the critic's units
+        (``None``: no budget; ``inf`` until a non-zero cost has been collected, so that no cost
+        gradient acts before)."""
+        if self.cost_budget is None:
+            return None
+        scale = getattr(self, "cost_scale", 0.0)
+        if scale == 0.0:  # no cost collected yet: Q_c's true value is 0, its gradient only noise
+            return math.inf
+        return float(self.cost_budget) * scale / self.cost_value_unit()
+
+    # ------------------------------------------------------------------ critic step
+    def _critic_targets(
+        self,
+        replay_data: ReplayBufferSamples,
+        next_mean: th.Tensor,
+        next_std: th.Tensor,
+        next_log_prob: th.Tensor,
+        ent_coef: th.Tensor,
+    ) -> tuple[th.Tensor, th.Tensor]:
+        """The cost rows' targets from ``c / c_max`` when ``normalize_cost`` (see :meth:`cost_value_unit`)."""
+        unit = self.cost_value_unit()
+        costs = getattr(replay_data, "costs", None)
+        if unit != 1.0 and costs is not None:
+            replay_data = replay_data._replace(costs=costs / unit)  # type: ignore[attr-defined]
+        return super()._critic_targets(replay_data, next_mean, next_std, next_log_prob, ent_coef)
 
     # ------------------------------------------------------------------ actor step
     def _write_actor_grad(self, flat_grad: th.Tensor) -> None:
@@ -81,7 +188,12 @@ class DSACH(CostCriticDSAC):
 
     def _actor_step(self, obs: th.Tensor, ent_coef: th.Tensor) -> dict[str, th.Tensor]:
         """Harmonic policy iteration: theta <- Adam step along h(g_r, g_c)."""
-        g_r, g_c, logs, log_prob = self.actor_gradients(obs, ent_coef)
+        g_r, g_c, logs, log_prob = self.actor_gradients(
+            obs,
+            ent_coef,
+            cost_threshold=self.cost_threshold(),
+            normalize_cost=bool(getattr(self, "normalize_cost_gradient", False)),
+        )
         solution = solve_harmonic(
             g_r,
             g_c,
@@ -95,6 +207,7 @@ class DSACH(CostCriticDSAC):
             grad_cosine=th.tensor(solution.cosine, device=self.device),
             conflict_fraction=th.tensor(float(solution.conflict), device=self.device),
             harmonic_w=th.tensor(solution.w, device=self.device),
+            cost_scale=th.tensor(getattr(self, "cost_scale", 0.0), device=self.device),
         )
         logs.update(self._temperature_step(log_prob))
         return logs

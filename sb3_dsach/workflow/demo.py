@@ -54,6 +54,9 @@ def demo_hyperparameters(timesteps: int) -> dict[str, Any]:
         "policy_delay": 2,  # paper
         "harmonic_rho": 0.9,  # paper
         "cost_weight": 1.0,  # lambda, paper
+        "cost_budget": None,  # paper: g_c = grad mean(Q_c) (the package default has a budget)
+        "normalize_cost": False,  # paper: raw costs in the cost critics
+        "normalize_cost_gradient": False,  # paper: raw g_c
     }
 
 

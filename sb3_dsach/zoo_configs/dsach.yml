@@ -23,6 +23,9 @@ multilane-v0:
   harmonic_rho: 0.9                  # paper: harmonic constant rho (trust-region radius / ||g0||)
   harmonic_max_iter: 20              # paper: max iterations of the solver for h
   cost_weight: 1.0                   # paper lambda: nominal gradient g0 = g_r + lambda g_c
+  cost_budget: null                  # paper: actor cost objective mean(Q_c), no budget (DSACH default: 0.1)
+  normalize_cost: false              # paper: cost critics learn the raw cost (DSACH default: true)
+  normalize_cost_gradient: false     # paper: raw g_c in the harmonic solve (also DSACH's default)
   buffer_size: 1000000               # DSAC-T reference; 4e6 steps means the oldest transitions are dropped
   learning_starts: 10000             # DSAC-T reference: 1e4 warm-up transitions before the first update
   # Paper "Training Settings": hierarchical prioritized replay (event type, then TD-error priority).
@@ -48,6 +51,9 @@ Pendulum-v1:
   policy_delay: 2
   harmonic_rho: 0.9
   cost_weight: 1.0
+  cost_budget: null                  # as the paper (DSACH's constructor defaults: 0.1, true, false)
+  normalize_cost: false
+  normalize_cost_gradient: false
   buffer_size: 100000                # holds the whole run
   learning_starts: 1000              # five episodes of random actions
   policy_kwargs: "dict(net_arch=[256, 256])"
