@@ -8,8 +8,10 @@ Envs:
 
 - ``pendulum``: gymnasium ``Pendulum-v1`` with ``PendulumCost(5.0)`` (cost 1 per step with
   ``|theta_dot| > 5`` rad/s; the swing-up needs about 7.7, so reward and cost conflict).
-- ``highway``: highway-env's ``highway-fast-v0`` with continuous actions and a crash cost
-  (``crash_cost``: 1 on the step of a collision, which also ends the episode).
+- ``highway``: highway-env's ``highway-fast-v0`` with continuous actions, 20 vehicles at twice
+  the default density, 20 s episodes, and a crash cost (``crash_cost``: 1 on the step of a
+  collision, which also ends the episode);
+- ``highway_sparse``: the same at the default density (crashes rare in training).
 
 Arms (``--arms``):
 
@@ -48,7 +50,7 @@ from typing import Any
 import numpy as np
 
 RESULTS = Path(__file__).resolve().parent / "results" / "user_env"
-ENVS = ("pendulum", "highway")
+ENVS = ("pendulum", "highway", "highway_sparse")
 PAPER = dict(
     learning_rate=1e-4,
     actor_learning_rate=3e-4,
@@ -70,7 +72,12 @@ ARMS: dict[str, dict[str, Any]] = {
     "dsach_budget0": dict(cost_budget=0.0),
     "dsach_budget1": dict(cost_budget=1.0),
 }
-HIGHWAY_CONFIG = {"action": {"type": "ContinuousAction"}, "vehicles_count": 20, "duration": 20}
+HIGHWAY_CONFIGS = {
+    # twice highway-env's default density: a crash in about 1 of 7 noisy constant-speed episodes
+    "highway": {"action": {"type": "ContinuousAction"}, "vehicles_count": 20, "duration": 20, "vehicles_density": 2},
+    # the default density: crashes are rare in training (seed 0 saw none in 6000 steps)
+    "highway_sparse": {"action": {"type": "ContinuousAction"}, "vehicles_count": 20, "duration": 20},
+}
 TRAIN_KEYS = (
     "grad_cosine",
     "harmonic_w",
@@ -101,10 +108,10 @@ def make_env(env_name: str, cost_scale: float = 1.0):
 
     if env_name == "pendulum":
         return CostWrapper(gym.make("Pendulum-v1"), ScaledCost(PendulumCost(5.0), cost_scale))
-    if env_name == "highway":
+    if env_name in HIGHWAY_CONFIGS:
         import highway_env  # noqa: F401  (registers the scenes)
 
-        env = gym.make("highway-fast-v0", config=HIGHWAY_CONFIG)
+        env = gym.make("highway-fast-v0", config=HIGHWAY_CONFIGS[env_name])
         return CostWrapper(env, ScaledCost(crash_cost, cost_scale))
     raise ValueError(f"unknown env {env_name!r}, expected one of {ENVS}")
 
@@ -207,6 +214,7 @@ def run_one(
         "curve": curve,
         "wall_seconds": train_seconds,
         "net_arch": net_arch or "default",
+        "env_config": HIGHWAY_CONFIGS.get(env_name),
         "hyperparameters": hyper,
     }
     RESULTS.mkdir(parents=True, exist_ok=True)
