@@ -20,6 +20,7 @@ import argparse
 import glob
 import json
 import os
+import shutil
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -105,11 +106,7 @@ def _train_evaluate_plot_record(
     progress: bool,
     max_train_minutes: float | None,
 ) -> dict[str, Any]:
-    import gymnasium as gym
-    from stable_baselines3.common.callbacks import CallbackList
-    from stable_baselines3.common.monitor import Monitor
-
-    from sb3_dsach import DSACH
+    from sb3_dsach.workflow import training
     from sb3_dsach.workflow.callbacks import ScenarioEvalCallback, StopTrainingOnWallClock
     from sb3_dsach.workflow.evaluation import (
         HELD_OUT_SEED_BASE,
@@ -124,25 +121,23 @@ def _train_evaluate_plot_record(
     paths = {name: os.path.join(out, name) for name in ("train", "eval", "figures", "video")}
     for name in ("train", "eval", "figures"):  # video/: RecordVideo makes it (and warns if it exists)
         os.makedirs(paths[name], exist_ok=True)
-    # A second `make demo` starts a new curve and new frames instead of appending to the old ones.
+    # A second `make demo` starts a new curve, new TensorBoard events and new frames instead of
+    # appending to the old ones.
     stale = [os.path.join(paths["train"], "eval_curve.csv")]
     stale += glob.glob(os.path.join(paths["video"], "frames", "*.png"))
     for path in stale:
         if os.path.exists(path):
             os.remove(path)
+    shutil.rmtree(os.path.join(paths["train"], "tb"), ignore_errors=True)
     timings: dict[str, float] = {}
 
     start = time.time()
-    env = Monitor(gym.make("multilane-v0"), os.path.join(paths["train"], "monitor.csv"))
-    model = DSACH(
-        "MlpPolicy",
-        env,
-        tensorboard_log=paths["train"],
-        seed=seed,
-        device=device,
-        verbose=0,
-        **demo_hyperparameters(timesteps),
-    )
+    # train/ is a run folder of `sb3-dsach train`, without checkpoints; the model goes to out/.
+    args = training.build_parser().parse_args(
+        ["--algo", "dsach", "--env", "multilane-v0", "--seed", str(seed), "--out", paths["train"],
+         "--checkpoint-freq", "0", "--device", device, "--verbose", "0",
+         "--progress" if progress else "--no-progress"]
+    )  # fmt: skip
     callback = ScenarioEvalCallback(
         eval_freq=eval_freq or max(int(timesteps) // 6, 1),
         n_episodes=curve_episodes,
@@ -155,12 +150,11 @@ def _train_evaluate_plot_record(
         limit = StopTrainingOnWallClock(60.0 * max_train_minutes, verbose=1)
         callbacks.append(limit)
     print(f"[demo] training DSACH on multilane-v0 for {timesteps} env steps (logs: {paths['train']})")
-    model.learn(int(timesteps), callback=CallbackList(callbacks), progress_bar=progress, tb_log_name="dsach")
+    model_path = os.path.join(out, "model.zip")
+    hyperparams = {"n_timesteps": int(timesteps), **demo_hyperparameters(timesteps)}
+    model = training.train(args, hyperparams=hyperparams, callbacks=callbacks, model_path=model_path)
     if limit is not None and limit.stopped_early:
         callback.evaluate()  # the curve's last point at the step where training stopped
-    model_path = os.path.join(out, "model.zip")
-    model.save(model_path)
-    env.close()
     timings["train_s"] = time.time() - start
 
     start = time.time()

@@ -28,16 +28,19 @@ import importlib
 import json
 import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
 
 from sb3_dsach.workflow.registry import ALGORITHMS, algorithm_class
 from sb3_dsach.zoo_configs import conf_file
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.callbacks import BaseCallback
 
 CHECKPOINT_DIRNAME = "checkpoints"
 MODEL_NAME = "model.zip"
@@ -346,8 +349,23 @@ def _eval_callback(args: argparse.Namespace, setup: TrainingSetup, log_dir: Path
     )
 
 
-def train(args: argparse.Namespace) -> Any:
-    """Run (or resume) one training run as described by parsed command-line ``args``; return the model."""
+def train(
+    args: argparse.Namespace,
+    hyperparams: dict[str, Any] | None = None,
+    callbacks: Sequence[BaseCallback] = (),
+    model_path: str | os.PathLike | None = None,
+) -> Any:
+    """Run (or resume) one training run as described by parsed command-line ``args``; return the model.
+
+    The package's own training path: ``sb3-dsach train``, the experiment grid (which runs it)
+    and ``sb3-dsach demo`` all train here (``sb3-dsach zoo`` is rl-zoo3's loop).
+
+    :param args: the options of :func:`build_parser` (``build_parser().parse_args([...])``)
+    :param hyperparams: an rl-zoo3 style entry to train with instead of ``--conf-file``'s
+        (``--hyperparams`` and ``--timesteps`` still override it)
+    :param callbacks: SB3 callbacks called after the trainer's own (checkpoints, ``--eval-freq``)
+    :param model_path: where the final model goes (default ``<run folder>/model.zip``)
+    """
     from stable_baselines3.common.callbacks import CallbackList
 
     import sb3_dsach  # noqa: F401  (registers multilane-v0)
@@ -378,13 +396,17 @@ def train(args: argparse.Namespace) -> Any:
     if args.env not in gym.envs.registry:
         raise ValueError(f"env {args.env!r} is not registered with gymnasium")
 
-    conf_file = args.conf_file if args.conf_file is not None else default_conf_file(args.algo)
-    if conf_file is not None:
-        hyperparams = read_hyperparams(conf_file, args.env)
-        print(f"[train] hyper-parameters for {args.env} from {conf_file}")
+    if hyperparams is not None:
+        conf_file = None
+        hyperparams = dict(hyperparams)
     else:
-        hyperparams = {"policy": "MlpPolicy"}
-        print(f"[train] no --conf-file and no bundled {args.algo}.yml: {algo_class.__name__} defaults")
+        conf_file = args.conf_file if args.conf_file is not None else default_conf_file(args.algo)
+        if conf_file is not None:
+            hyperparams = read_hyperparams(conf_file, args.env)
+            print(f"[train] hyper-parameters for {args.env} from {conf_file}")
+        else:
+            hyperparams = {"policy": "MlpPolicy"}
+            print(f"[train] no --conf-file and no bundled {args.algo}.yml: {algo_class.__name__} defaults")
     hyperparams.update(parse_overrides(args.hyperparams))
     if args.timesteps is not None:
         hyperparams["n_timesteps"] = args.timesteps
@@ -443,9 +465,9 @@ def train(args: argparse.Namespace) -> Any:
         )
     model.set_logger(_make_logger(log_dir, start_step, args.verbose, tensorboard))
 
-    callbacks = []
+    own_callbacks: list[BaseCallback] = []
     if args.checkpoint_freq > 0:
-        callbacks.append(
+        own_callbacks.append(
             AtomicCheckpointCallback(
                 save_freq=args.checkpoint_freq,
                 save_path=checkpoint_dir,
@@ -455,21 +477,22 @@ def train(args: argparse.Namespace) -> Any:
             )
         )
     if args.eval_freq > 0:
-        callbacks.append(_eval_callback(args, setup, log_dir))
+        own_callbacks.append(_eval_callback(args, setup, log_dir))
 
     remaining = setup.n_timesteps - model.num_timesteps
     if remaining > 0:
         model.learn(
             remaining,
-            callback=CallbackList(callbacks),
+            callback=CallbackList([*own_callbacks, *callbacks]),
             reset_num_timesteps=info is None,
             progress_bar=args.progress_bar,
         )
     else:
         print(f"[train] already at {model.num_timesteps} >= {setup.n_timesteps} steps: nothing to train")
-    model.save(log_dir / MODEL_NAME)
+    model_path = Path(model_path) if model_path is not None else log_dir / MODEL_NAME
+    model.save(model_path)
     env.close()
-    print(f"[train] {model.num_timesteps} steps; model saved to {log_dir / MODEL_NAME}")
+    print(f"[train] {model.num_timesteps} steps; model saved to {model_path}")
     lock.release()
     return model
 
