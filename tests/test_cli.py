@@ -39,6 +39,9 @@ def test_evaluate_defaults_and_options():
         3, True, 2, True, "dsac"
     )  # fmt: skip
     assert args.env_config == {"flow_range": [0, 0]}
+    assert args.selection_cost_weight is None  # the lane ranking's lambda: the model's unless given
+    for spelling in ("--selection-cost-weight", "--cost-weight"):  # the second: the 0.1 spelling
+        assert evaluate_parser().parse_args(["m.zip", "--out", "d", spelling, "2.5"]).selection_cost_weight == 2.5
     with pytest.raises(SystemExit):
         evaluate_parser().parse_args(["m.zip", "--out", "d", "--algo", "ppo"])
     with pytest.raises(SystemExit):

@@ -162,15 +162,28 @@ def test_saved_models_load_small_and_give_preference_values(tmp_path, algo):
     assert sum(v is not None for v in values) >= 2 and all(math.isfinite(v) for v in values if v is not None)
 
 
-def test_default_cost_weight_per_algorithm():
+def test_default_selection_cost_weight_per_algorithm():
     from sb3_dsach import DSACH, DSACLag
-    from sb3_dsach.workflow.reference_selection import default_cost_weight
+    from sb3_dsach.workflow.reference_selection import default_cost_weight, default_selection_cost_weight
 
     small = {"policy_kwargs": {"net_arch": [8]}, "buffer_size": 10}
-    assert default_cost_weight(DSACH("MlpPolicy", "multilane-v0", cost_weight=2.5, **small)) == 2.5
+    dsach = DSACH("MlpPolicy", "multilane-v0", cost_weight=2.5, **small)
+    assert default_selection_cost_weight(dsach) == 2.5  # DSAC-H's harmonic lambda
     lag = DSACLag("MlpPolicy", "multilane-v0", **small)
     lag.lagrangian.value = 0.7
-    assert default_cost_weight(lag) == 0.7
+    assert default_selection_cost_weight(lag) == 0.7  # DSACLag's current multiplier
+    assert default_cost_weight is default_selection_cost_weight  # the 0.1 name still imports
+
+
+def test_selection_cost_weight_changes_the_ranking():
+    from sb3_dsach.workflow.reference_selection import critic_values
+
+    model = PreferRightCritic(1.0)
+    model.cost_value = lambda obs, actions: obs[:, 10] * 1000.0  # the cost critic disagrees 10x
+    obs = np.zeros((2, 26), dtype=np.float32)
+    obs[:, 10] = [0.0, 1.0]
+    assert critic_values(model, obs, selection_cost_weight=0.0).tolist() == [0.0, 100.0]
+    assert critic_values(model, obs).tolist() == [0.0, -900.0]  # default: the model's cost_weight 1.0
 
 
 def test_long_route_config_builds_a_12_km_route():

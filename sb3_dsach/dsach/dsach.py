@@ -34,7 +34,10 @@ class DSACH(CostCriticDSAC):
 
     :param harmonic_rho: harmonic constant rho in [0, 1): radius of the trust ball around
         ``g0 = g_r + cost_weight * g_c`` relative to ``||g0||``; 0 gives the plain weighted sum
-    :param cost_weight: the harmonic lambda >= 0, the nominal weight of the cost gradient in ``g0``
+    :param cost_weight: the harmonic lambda >= 0 of the actor step: the nominal weight of the
+        cost gradient in ``g0``. Not the env's ``cost_weights`` (the terms of the per-step cost in
+        ``info["cost"]``); evaluation ranks lanes by ``Q_r - lambda Q_c`` with its own
+        ``selection_cost_weight``, which defaults to this value
     :param harmonic_max_iter: bound on the refinement iterations of the exact ``w`` solver
     """
 

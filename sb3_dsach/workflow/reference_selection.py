@@ -10,7 +10,8 @@ k is the value of acting on it with the deterministic policy:
     value_k = Q_r(o_k, a_k) - lambda * Q_c(o_k, a_k)  (Q_c only for cost-aware agents)
 
 Q_r is the reward critic (min over the twins), Q_c the cost critic (max over the
-twins) and lambda the nominal cost weight (DSAC-H's ``cost_weight``, 1.0 in the
+twins) and lambda the *selection cost weight* (``selection_cost_weight``; by default
+:func:`default_selection_cost_weight`: DSAC-H's harmonic lambda ``cost_weight``, 1.0 in the
 paper). Every ``period`` steps the agent switches to the best candidate, but only if
 it beats the current one by a hysteresis margin, so that it does not dither between
 two lanes of almost equal value.
@@ -34,7 +35,7 @@ __all__ = [
     "ReferenceSelector",
     "choose_reference",
     "critic_values",
-    "default_cost_weight",
+    "default_selection_cost_weight",
     "normalise_preferences",
     "preference_values",
 ]
@@ -99,8 +100,9 @@ def normalise_preferences(values: dict[str, float | None]) -> dict[str, float]:
     return out
 
 
-def default_cost_weight(model: Any) -> float:
-    """lambda of ``Q_r - lambda Q_c``: DSAC-H's ``cost_weight``, DSACLag's current multiplier
+def default_selection_cost_weight(model: Any) -> float:
+    """lambda of the lane ranking ``Q_r - lambda Q_c`` when none is given: the weight the agent
+    was trained with, i.e. DSAC-H's harmonic lambda ``cost_weight``, DSACLag's current multiplier
     lambda_L (its actor minimises ``alpha log pi - Q_r + lambda_L Q_c``), else 1.0."""
     lagrangian = getattr(model, "lagrangian", None)
     if lagrangian is not None and hasattr(lagrangian, "value"):
@@ -108,12 +110,19 @@ def default_cost_weight(model: Any) -> float:
     return float(getattr(model, "cost_weight", 1.0))
 
 
-def critic_values(model: Any, observations: np.ndarray, cost_weight: float | None = None) -> np.ndarray:
+#: the 0.1 name of :func:`default_selection_cost_weight`
+default_cost_weight = default_selection_cost_weight
+
+
+def critic_values(
+    model: Any, observations: np.ndarray, selection_cost_weight: float | None = None
+) -> np.ndarray:
     """value = Q_r(o, pi(o)) - lambda Q_c(o, pi(o)) for a batch of raw observations.
 
     Works with DSAC-H / DSACLag (``policy.reward_value`` and ``policy.cost_value``),
     DSAC (``policy.reward_value`` only) and SB3's SAC (``policy.critic``: min over the
-    twin Q-networks). ``cost_weight`` defaults to :func:`default_cost_weight`.
+    twin Q-networks). ``selection_cost_weight`` (lambda) defaults to
+    :func:`default_selection_cost_weight`.
     Returns a float64 array of shape (n,).
     """
     import torch
@@ -133,7 +142,9 @@ def critic_values(model: Any, observations: np.ndarray, cost_weight: float | Non
             )
         value = q_r.reshape(-1).double()
         if hasattr(policy, "cost_value"):
-            lam = cost_weight if cost_weight is not None else default_cost_weight(model)
+            lam = selection_cost_weight
+            if lam is None:
+                lam = default_selection_cost_weight(model)
             value = value - lam * policy.cost_value(obs_tensor, actions).reshape(-1).double()
     out = value.cpu().numpy()
     if not np.all(np.isfinite(out)):
@@ -142,14 +153,14 @@ def critic_values(model: Any, observations: np.ndarray, cost_weight: float | Non
 
 
 def preference_values(
-    model: Any, candidates: dict[str, np.ndarray | None], cost_weight: float | None = None
+    model: Any, candidates: dict[str, np.ndarray | None], selection_cost_weight: float | None = None
 ) -> dict[str, float | None]:
     """Preference value per candidate observation (``None`` stays ``None``); one batched critic call."""
     keys = [k for k in CANDIDATES if candidates.get(k) is not None]
     values: dict[str, float | None] = {k: None for k in CANDIDATES}
     if keys:
         batch = np.stack([np.asarray(candidates[k], dtype=np.float32) for k in keys])
-        for key, value in zip(keys, critic_values(model, batch, cost_weight)):
+        for key, value in zip(keys, critic_values(model, batch, selection_cost_weight)):
             values[key] = float(value)
     return values
 
@@ -160,11 +171,16 @@ class ReferenceSelector:
     :param model: an SB3 model (DSACH, DSAC, DSACLag or SAC).
     :param period: decision period in env steps (10 = 1 s at 10 Hz); >= 1.
     :param hysteresis: relative switching margin, see :func:`choose_reference`.
-    :param cost_weight: lambda in ``Q_r - lambda Q_c``; default: the model's ``cost_weight``.
+    :param selection_cost_weight: lambda in ``Q_r - lambda Q_c``; default:
+        :func:`default_selection_cost_weight` (DSAC-H's ``cost_weight``).
     """
 
     def __init__(
-        self, model: Any, period: int = 10, hysteresis: float = 0.01, cost_weight: float | None = None
+        self,
+        model: Any,
+        period: int = 10,
+        hysteresis: float = 0.01,
+        selection_cost_weight: float | None = None,
     ) -> None:
         if int(period) != period or period < 1:
             raise ValueError(f"period must be an integer >= 1, got {period!r}")
@@ -173,7 +189,7 @@ class ReferenceSelector:
         self.model = model
         self.period = int(period)
         self.hysteresis = float(hysteresis)
-        self.cost_weight = cost_weight
+        self.selection_cost_weight = selection_cost_weight
         self.reset()
 
     def reset(self) -> None:
@@ -191,7 +207,7 @@ class ReferenceSelector:
             return obs
         base = env.unwrapped
         candidates = base.candidate_observations()
-        self.values = preference_values(self.model, candidates, self.cost_weight)
+        self.values = preference_values(self.model, candidates, self.selection_cost_weight)
         choice = choose_reference(current, self.values, self.hysteresis)
         if choice != current:
             base.set_reference(choice)

@@ -42,8 +42,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--hysteresis", type=float, default=0.01, help="relative switching margin (default 0.01)"
     )
     parser.add_argument(
-        "--cost-weight", type=float, default=None, help="lambda in Q_r - lambda Q_c (default: model's)"
-    )
+        "--selection-cost-weight", "--cost-weight", dest="selection_cost_weight", type=float, default=None,
+        help="lambda of the lane ranking Q_r - lambda Q_c (default: the model's, DSAC-H's cost_weight)",
+    )  # fmt: skip
     add_model_run_arguments(parser)
     add_progress_argument(parser)
     return parser
@@ -74,7 +75,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         reference_selection=not args.no_reference_selection,
         selection_period=args.selection_period,
         hysteresis=args.hysteresis,
-        cost_weight=args.cost_weight,
+        selection_cost_weight=args.selection_cost_weight,
         n_envs=args.n_envs,
         max_steps=args.max_steps,
         progress=args.progress,

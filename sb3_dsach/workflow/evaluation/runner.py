@@ -74,7 +74,7 @@ def evaluate_policy_scenarios(
     reference_selection: bool = True,
     selection_period: int = 10,
     hysteresis: float = 0.01,
-    cost_weight: float | None = None,
+    selection_cost_weight: float | None = None,
     n_envs: int = 1,
     max_steps: int | None = None,
     progress: bool = True,
@@ -89,6 +89,8 @@ def evaluate_policy_scenarios(
     :param reference_selection: choose among the candidate references by the critics
         (needs an SB3 model; ignored for a callable agent).
     :param selection_period: decision period of the reference selection in steps.
+    :param selection_cost_weight: lambda of the lane ranking ``Q_r - lambda Q_c``; default:
+        the agent's (:func:`~sb3_dsach.workflow.reference_selection.default_selection_cost_weight`).
     :param n_envs: number of worker processes (episodes are spread over them; the
         result is identical to the serial run).
     :param env: an existing env to reuse (serial only), e.g. the callback's eval env.
@@ -109,7 +111,7 @@ def evaluate_policy_scenarios(
             own_env = env is None
             env = make_env(env_id, config) if own_env else env
             selector = (
-                ReferenceSelector(agent, selection_period, hysteresis, cost_weight) if selection else None
+                ReferenceSelector(agent, selection_period, hysteresis, selection_cost_weight) if selection else None
             )
             try:
                 done_km = 0.0
@@ -134,7 +136,7 @@ def evaluate_policy_scenarios(
                 "enabled": selection,
                 "period": selection_period,
                 "hysteresis": hysteresis,
-                "cost_weight": cost_weight,
+                "selection_cost_weight": selection_cost_weight,
             }
             jobs = [(episode, seed, max_steps) for episode, seed in enumerate(seeds)]
             with ProcessPoolExecutor(
