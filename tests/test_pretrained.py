@@ -18,7 +18,6 @@ from sb3_dsach.pretrained import (
     CARD_FILE,
     MODEL_FILE,
     PRETRAINED_DIR,
-    full_model_bytes,
     load_pretrained,
     pretrained_card,
     pretrained_path,
@@ -93,7 +92,10 @@ def test_export_is_small_and_acts_identically(tmp_path):
     assert paths["model"].stat().st_size < 0.5 * (tmp_path / "model.zip").stat().st_size
     card = json.loads(paths["card"].read_text())
     assert card["seed"] == 1 and card["algo"] == "dsach" and card["sha256"] == sha256_of(paths["model"])
-    loaded = load_model(full_model_bytes(paths["model"]), "dsach", "cpu")
+    loaded = load_model(paths["model"], "dsach", "cpu")  # DSAC.load rebuilds the dropped targets
+    with zipfile.ZipFile(paths["model"]) as archive:
+        exported = th.load(archive.open("policy.pth"), map_location="cpu", weights_only=True)
+    assert exported and not any(k.startswith(("actor_target.", "critic_target.")) for k in exported)
     obs = np.random.default_rng(0).standard_normal((6, 93)).astype(np.float32)
     np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
     obs_t, act_t = th.as_tensor(obs), th.zeros(6, 2)

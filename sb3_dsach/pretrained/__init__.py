@@ -6,9 +6,10 @@ and ``python -m sb3_dsach record --pretrained`` run it on held-out scenarios. Th
 evaluation on 50 held-out scenarios.
 
 The file is an SB3 ``.zip`` made small by :func:`sb3_dsach.pretrained.export.export_model`:
-no replay buffer, empty optimizer states, and no target networks (they are rebuilt as copies
-of the online networks on load, which is exact for acting and a sensible start for further
-training).
+no replay buffer, empty optimizer states, and no target networks. Loading it the SB3 way
+(``DSACH.load(path)``, which :func:`load_pretrained` does) rebuilds the targets as copies of the
+online networks (:func:`sb3_dsach.dsac.policies.restore_target_networks`), which is exact for
+acting and a sensible start for further training.
 """
 
 from __future__ import annotations
@@ -22,13 +23,15 @@ from typing import Any, Callable
 
 import torch
 
+from sb3_dsach.dsac.policies import TARGET_NETWORKS
+
 __all__ = ["CARD_FILE", "MODEL_FILE", "PRETRAINED_DIR", "TARGET_PREFIXES", "rewrite_policy_state", "load_pretrained", "pretrained_card", "pretrained_path"]
 
 #: the shipped model and its card, next to this file
 MODEL_FILE = "dsach_multilane.zip"
 CARD_FILE = "dsach_multilane.json"
-#: policy state-dict prefixes that the export drops and the loader rebuilds from the online networks
-TARGET_PREFIXES = {"critic_target.": "critic.", "actor_target.": "actor."}
+#: policy state-dict prefixes that the export drops and ``DSAC.load`` rebuilds from the online networks
+TARGET_PREFIXES = TARGET_NETWORKS
 
 PRETRAINED_DIR = Path(__file__).resolve().parent
 
@@ -57,17 +60,6 @@ def sha256_of(path: str | Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def restore_targets(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-    """Add the target networks' entries to a policy state dict as copies of the online ones."""
-    state = dict(state)
-    for target, online in TARGET_PREFIXES.items():
-        if any(k.startswith(target) for k in state):
-            continue  # the file still has its targets
-        for key in [k for k in state if k.startswith(online)]:
-            state[target + key[len(online) :]] = state[key].clone()
-    return state
-
-
 def rewrite_policy_state(
     src: str | Path | io.BytesIO,
     dst: str | Path | io.BytesIO,
@@ -86,17 +78,6 @@ def rewrite_policy_state(
             zout.writestr(item.filename, blob)
 
 
-def full_model_bytes(path: str | Path) -> io.BytesIO:
-    """The shipped zip with its target networks restored: a regular SB3 model file, in memory."""
-    out = io.BytesIO()
-    try:
-        rewrite_policy_state(path, out, restore_targets)
-    except (OSError, KeyError, zipfile.BadZipFile, RuntimeError) as exc:
-        raise ValueError(f"{path} is not a readable sb3_dsach model file ({exc})") from exc
-    out.seek(0)
-    return out
-
-
 def load_pretrained(device: str = "auto", check_hash: bool = True) -> Any:
     """Load the shipped DSAC-H agent for acting (1-transition replay buffer).
 
@@ -109,4 +90,4 @@ def load_pretrained(device: str = "auto", check_hash: bool = True) -> Any:
     card = pretrained_card()
     if check_hash and card.get("sha256") != sha256_of(path):
         raise ValueError(f"{path} does not match the sha256 in {CARD_FILE}: the file is corrupt or was replaced")
-    return load_model(full_model_bytes(path), card.get("algo", "dsach"), device)
+    return load_model(path, card.get("algo", "dsach"), device)  # DSAC.load rebuilds the targets

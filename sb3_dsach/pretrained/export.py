@@ -3,7 +3,7 @@
 The export keeps what acting and reference selection need (the actor, the reward and cost
 critics, sigma_bar, alpha) and drops what only training needs: the replay buffer, the
 optimizer moments, and the target networks (restored as copies on load, see
-:func:`sb3_dsach.pretrained.restore_targets`). Weights are stored float32, unchanged: the
+:func:`sb3_dsach.dsac.policies.restore_target_networks`, called by ``DSAC.load``). Weights are stored float32, unchanged: the
 exported policy acts bit-identically to the original.
 
     python -m sb3_dsach.pretrained.export RUN_DIR/model.zip --card-json card.json
