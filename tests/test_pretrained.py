@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
-import sys
 import zipfile
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,8 +23,6 @@ from sb3_dsach.pretrained import (
 from sb3_dsach.pretrained.export import export_model
 from sb3_dsach.workflow.cli import main
 from sb3_dsach.workflow.models import load_model
-
-REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -121,13 +116,7 @@ def test_pretrained_and_a_model_file_are_exclusive(tmp_path, capsys):
         assert "--pretrained" in capsys.readouterr().err
 
 
-def test_the_wheel_ships_the_pretrained_files(tmp_path):
-    proc = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(tmp_path), str(REPO)],
-        capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    (wheel,) = tmp_path.glob("sb3_dsach-*.whl")
+def test_the_wheel_ships_the_pretrained_files(wheel):
     names = zipfile.ZipFile(wheel).namelist()
     assert f"sb3_dsach/pretrained/{MODEL_FILE}" in names and f"sb3_dsach/pretrained/{CARD_FILE}" in names
     assert "sb3_dsach/pretrained/export.py" in names

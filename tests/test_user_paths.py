@@ -65,15 +65,8 @@ def test_old_module_paths_are_the_new_modules():
     assert callable(harmonic_gradient)
 
 
-def _wheel_venv(tmp_path: Path) -> Path:
+def _wheel_venv(tmp_path: Path, wheel: Path) -> Path:
     """A fresh venv that sees this environment's dependencies but not the checkout, with the wheel installed."""
-    wheels = tmp_path / "wheels"
-    build = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(wheels), str(REPO)],
-        capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
-    assert build.returncode == 0, build.stderr[-2000:]
-    (wheel,) = wheels.glob("sb3_dsach-*.whl")
     env_dir = tmp_path / "venv"
     venv.EnvBuilder(with_pip=False).create(env_dir)
     python = env_dir / "bin" / "python"
@@ -92,8 +85,8 @@ def _wheel_venv(tmp_path: Path) -> Path:
     return python
 
 
-def test_bundled_configs_drive_both_trainers_from_an_installed_wheel(tmp_path):
-    python = _wheel_venv(tmp_path)
+def test_bundled_configs_drive_both_trainers_from_an_installed_wheel(tmp_path, wheel):
+    python = _wheel_venv(tmp_path, wheel)
     work = tmp_path / "elsewhere"
     work.mkdir()
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
