@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
-import sys
 import zipfile
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,7 +15,6 @@ from sb3_dsach.pretrained import (
     CARD_FILE,
     MODEL_FILE,
     PRETRAINED_DIR,
-    full_model_bytes,
     load_pretrained,
     pretrained_card,
     pretrained_path,
@@ -27,8 +23,6 @@ from sb3_dsach.pretrained import (
 from sb3_dsach.pretrained.export import export_model
 from sb3_dsach.workflow.cli import main
 from sb3_dsach.workflow.models import load_model
-
-REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +87,10 @@ def test_export_is_small_and_acts_identically(tmp_path):
     assert paths["model"].stat().st_size < 0.5 * (tmp_path / "model.zip").stat().st_size
     card = json.loads(paths["card"].read_text())
     assert card["seed"] == 1 and card["algo"] == "dsach" and card["sha256"] == sha256_of(paths["model"])
-    loaded = load_model(full_model_bytes(paths["model"]), "dsach", "cpu")
+    loaded = load_model(paths["model"], "dsach", "cpu")  # DSAC.load rebuilds the dropped targets
+    with zipfile.ZipFile(paths["model"]) as archive:
+        exported = th.load(archive.open("policy.pth"), map_location="cpu", weights_only=True)
+    assert exported and not any(k.startswith(("actor_target.", "critic_target.")) for k in exported)
     obs = np.random.default_rng(0).standard_normal((6, 93)).astype(np.float32)
     np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
     obs_t, act_t = th.as_tensor(obs), th.zeros(6, 2)
@@ -119,13 +116,7 @@ def test_pretrained_and_a_model_file_are_exclusive(tmp_path, capsys):
         assert "--pretrained" in capsys.readouterr().err
 
 
-def test_the_wheel_ships_the_pretrained_files(tmp_path):
-    proc = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(tmp_path), str(REPO)],
-        capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    (wheel,) = tmp_path.glob("sb3_dsach-*.whl")
+def test_the_wheel_ships_the_pretrained_files(wheel):
     names = zipfile.ZipFile(wheel).namelist()
     assert f"sb3_dsach/pretrained/{MODEL_FILE}" in names and f"sb3_dsach/pretrained/{CARD_FILE}" in names
     assert "sb3_dsach/pretrained/export.py" in names
