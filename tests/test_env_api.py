@@ -207,29 +207,34 @@ def test_streaming_window_keeps_traffic_bounded_on_a_long_route():
 
 
 def test_crossing_vehicle_yields_then_crosses():
+    from sb3_dsach.envs.traffic import CCOMMIT, CS
+
     cfg = {"junctions": 1, "crossing_traffic": True, "junction_angle_range": [75.0, 75.0], "duration": 60.0}
     env = gym.make("multilane-v0", config=cfg).unwrapped
     env.reset(seed=0)
     jn = env.geometry.junctions[0]
     s_stop = float(jn.s_stop[0])
-    # ego 1.5 s from the conflict area at a steady 12 m/s: the crossing car must wait at its stop line
+    # ego 1.5 s from the conflict area at a steady 12 m/s in lane 1: the crossing car (lane 0,
+    # which crosses main lanes 2, 1, 0, then the oncoming ones) must not go before the ego
     env.place_scene(
         ego={"x": jn.box_lo - 18.0, "y": -1.5 * 3.75, "u": 12.0},
         crossing=[{"junction": 0, "lane": 0, "s": s_stop - 12.0, "speed": 6.0}],
         v_ref=12.0,
     )
-    for _ in range(30):
-        env.step(np.zeros(2))
-        assert env.traffic.cross[0, 0] + 2.4 <= s_stop + 0.5  # never past the stop line
-    assert not env.traffic.permission[0]  # the ego is inside the conflict area now
-    assert env.traffic.cross[0, 0] + 2.4 > s_stop - 6.0  # it has moved up to the stop line
-    # the crossing car is observed by the ego (it is within the perception distance)
-    assert env._blocks[2][7] == 1.0
-    # once the ego has passed (and no other main-road vehicle comes) it crosses
-    for _ in range(200):
-        env.step(np.zeros(2))
-    assert env.traffic.permission[0]
-    assert env.traffic.cross[0, 0] > float(jn.s_exit[0])
+    tr = env.traffic
+    s_enter_lane_1 = float(tr._lane_intervals(jn, np.array([0]))[0][0, 1])
+    ego_clear_x = float(jn.pair_conflict_hi[0, 1]) + 0.5 * env.config["ego_length"]
+    committed_at = None
+    for k in range(250):
+        _, _, _, _, info = env.step(np.zeros(2))
+        assert not info["crashed"]
+        if committed_at is None and tr.cross[CCOMMIT, 0] > 0:
+            committed_at = k
+        if env.state[0] < ego_clear_x:  # the ego still occupies lane 1's conflict area or comes to it
+            assert tr.cross[CS, 0] < s_enter_lane_1
+    assert committed_at is not None and committed_at >= 10  # it waited at first
+    assert tr.cross[CS, 0] > float(jn.s_exit[0])  # and it has crossed the whole road
+    assert tr.crossings == 1
 
 
 def test_main_traffic_stops_for_a_committed_crossing_car():

@@ -83,7 +83,13 @@ MULTILANE_DEFAULTS: dict[str, Any] = {
     "crossing_traffic": True,  # crossing roads carry yielding traffic
     "crossing_flow_range": [200.0, 600.0],  # [veh/h per lane] of the crossing roads
     "crossing_road_length": 120.0,  # [m] simulated length of each crossing arm
-    "crossing_gap_time": 4.0,  # [s] a crossing vehicle goes when no main-road vehicle is closer in time
+    # gap acceptance (docs/environment.md): in every main-road lane it will cross, each vehicle
+    # must reach the conflict area crossing_gap_margin after the crossing vehicle has cleared
+    # that lane, or have left it crossing_gap_margin before the crossing vehicle enters it
+    "crossing_gap_margin": 0.0,  # [s]
+    "crossing_acceleration": 3.0,  # [m/s^2] predicts when a crossing vehicle (from its speed) clears a lane
+    "crossing_main_acceleration": 0.5,  # [m/s^2] main-road vehicles are assumed to speed up at most this much
+    "crossing_obstacle_lookahead": 1.0,  # [s] main-road traffic brakes for a crossing vehicle this close to its lane
     # traffic (main road)
     "flow_range": [600.0, 1200.0],  # [veh/h per lane] drawn per episode and lane
     "traffic_density_scale": 1.0,  # multiplies the drawn flows
@@ -249,7 +255,10 @@ def validate_config(config: dict[str, Any]) -> None:
             f"config['crossing_road_length'] = {config['crossing_road_length']!r} must be at least "
             f"{2 * road_half} m (twice the half width of the main road)"
         )
-    _positive(config, "crossing_gap_time", strict=False)
+    _positive(config, "crossing_gap_margin", strict=False)
+    _positive(config, "crossing_acceleration")
+    _positive(config, "crossing_main_acceleration")
+    _positive(config, "crossing_obstacle_lookahead", strict=False)
 
     headway = _positive(config, "min_time_headway")
     flow = _range(config, "flow_range", 0.0)

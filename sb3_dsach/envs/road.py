@@ -34,6 +34,7 @@ class Junction:
     lane_width: float
     lanes: int
     max_width: float = 2.1  # widest crossing vehicle, for the stop-line margin
+    max_offset: float = 0.3  # largest lateral offset of a crossing vehicle from its lane centre
 
     def __post_init__(self) -> None:
         w, n = self.lane_width, self.lanes
@@ -65,6 +66,16 @@ class Junction:
         lane_y = np.array([-(k + 0.5) * w for k in range(n)] + [(k + 0.5) * w for k in range(n)])
         self.lane_conflict_lo = self.x + (lane_y * c_th - w / 2 * abs(c_th) - half) / s_th - margin
         self.lane_conflict_hi = self.x + (lane_y * c_th + w / 2 * abs(c_th) + half) / s_th + margin
+        # per (crossing lane c, main lane k): main-road x interval where crossing lane c's
+        # strip (widest vehicle) meets main lane k's band, with CONFLICT_MARGIN on each side
+        x0 = self.x + offset * self.nx  # a point of each crossing lane's centre line (y = offset * ny)
+        y_lo = lane_y[None, :] - w / 2 - offset[:, None] * self.ny
+        y_hi = lane_y[None, :] + w / 2 - offset[:, None] * self.ny
+        cot_s = c_th / s_th
+        xa, xb = x0[:, None] + y_lo * cot_s, x0[:, None] + y_hi * cot_s
+        widen = (self.max_width / 2 + self.max_offset) / s_th + CONFLICT_MARGIN
+        self.pair_conflict_lo = np.minimum(xa, xb) - widen
+        self.pair_conflict_hi = np.maximum(xa, xb) + widen
 
     def crossing_position(self, lane: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World (x, y) of crossing vehicles on ``lane`` at arc length ``s``."""

@@ -51,6 +51,8 @@ LANE_CHANGE_MIN_ACC_GAIN = 0.2
 LANE_CHANGE_MAX_BRAKING_IMPOSED = 2.0
 LANE_CHANGE_DELAY = 1.0
 COMMIT_DISTANCE = 10.0  # [m] a crossing vehicle this close to its stop line commits when it has the gap
+JUNCTION_WINDOW_MARGIN = 40.0  # [m] a junction is simulated while its conflict area is this far inside the window
+NO_LANE_CHANGE_DISTANCE = 40.0  # [m] main-road traffic does not start lane changes this close to a junction
 MOBIL_CHECK_STEPS = 5  # MOBIL runs every 5 steps for the vehicles whose LANE_CHANGE_DELAY timer expired
 _SQRT_AB = 2.0 * math.sqrt(-COMFORT_ACC_MAX * COMFORT_ACC_MIN)
 _K = 1.0e7  # lane key stride: |s| < 5e6 m always holds
@@ -59,8 +61,8 @@ _K = 1.0e7  # lane key stride: |s| < 5e6 m always holds
 X, Y, V, VDES, LEN, WID, OFF, TIMER, VY, DIR = range(10)  # DIR: +1 ego direction, -1 oncoming
 N_MAIN_FIELDS = 10
 # crossing fields (rows of Traffic.cross)
-CS, CV, CVDES, CLEN, CWID, CBX, CBY, CDX, CDY, CHEAD, CCOMMIT, CSTOP = range(12)
-N_CROSS_FIELDS = 12
+CS, CV, CVDES, CLEN, CWID, CBX, CBY, CDX, CDY, CHEAD, CCOMMIT, CSTOP, CHOLD = range(13)
+N_CROSS_FIELDS = 13  # CHOLD: arc length a committed vehicle waits before (inf: none)
 _VIEW_ROWS = [X, Y, VY, V, LEN, WID]  # rows 2, 3 are overwritten with heading, speed
 _CROSS_VIEW_ROWS = [CS, CS, CHEAD, CV, CLEN, CWID]  # rows 0, 1 are overwritten with x, y
 
@@ -110,6 +112,21 @@ def idm_acceleration(
     return idm_free(v, v_des) - idm_interaction(v, distance, v_lead, half_lengths) * has_lead
 
 
+def travel_time(distance: np.ndarray, v0: np.ndarray, acc: float, v_max: np.ndarray) -> np.ndarray:
+    """Time to cover ``distance`` >= 0 from speed ``v0``, accelerating at ``acc`` up to ``v_max``.
+
+    Broadcasts; a vehicle that cannot move (v0 = v_max = 0) never arrives (inf).
+    """
+    v0 = np.maximum(v0, 0.0)
+    v_top = np.maximum(v_max, v0)
+    d_acc = (v_top * v_top - v0 * v0) / (2.0 * acc)
+    t_acc = (np.sqrt(v0 * v0 + 2.0 * acc * np.minimum(distance, d_acc)) - v0) / acc
+    rest = np.maximum(distance - d_acc, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_cruise = np.where(rest > 0.0, rest / v_top, 0.0)
+    return t_acc + t_cruise
+
+
 class Traffic:
     """Main-road and crossing traffic of one episode, as arrays.
 
@@ -140,18 +157,21 @@ class Traffic:
         self.spawn_interval = int(config["spawn_check_interval"])
         self.crossing_enabled = bool(config["crossing_traffic"]) and len(geometry.junctions) > 0
         self.cross_length = float(config["crossing_road_length"])
-        self.gap_time = float(config["crossing_gap_time"])
+        self.gap_margin = float(config["crossing_gap_margin"])
+        self.cross_acc = float(config["crossing_acceleration"])
+        self.main_acc = float(config["crossing_main_acceleration"])
+        self.obstacle_lookahead = float(config["crossing_obstacle_lookahead"])
         self.ego_half_width = 0.5 * float(config["ego_width"]) + 0.3
         j = len(geometry.junctions)
         self.cross_flow = rng.uniform(*config["crossing_flow_range"], size=(j, 2 * n)) * scale
         self.next_arrival = np.zeros((j, 2 * n))
         self.active = np.zeros(j, dtype=bool)
-        self.permission = np.ones(j, dtype=bool)
         self.streaming = True  # False in scripted scenes: no spawning / removal
         self._draws: list[tuple[float, float, float, float]] = []
         self._next: dict[tuple[int, int], tuple[float, float, float, float, float]] = {}
         self.time = 0.0
         self.steps = 0
+        self.crossings = 0  # crossing vehicles that have cleared the main road so far
         self.main = np.zeros((N_MAIN_FIELDS, 0))
         self.lane = np.zeros(0, dtype=np.int64)  # target lane of each main-road vehicle
         self.cross = np.zeros((N_CROSS_FIELDS, 0))
@@ -162,6 +182,7 @@ class Traffic:
         # per junction, as arrays for the vectorised crossing step
         js = geometry.junctions
         self._j_exit = np.array([jn.s_exit for jn in js]).reshape(j, 2 * n)
+        self._j_box = np.array([(jn.box_lo, jn.box_hi) for jn in js]).reshape(j, 2)
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -275,6 +296,7 @@ class Traffic:
             jn.theta if sign > 0 else jn.theta - math.pi,
             1.0 if s + length / 2 > jn.s_stop[lane] else 0.0,
             jn.s_stop[lane],
+            math.inf,
         )
         self.cross = np.concatenate([self.cross, col], axis=1)
         self.cross_j = np.append(self.cross_j, junction)
@@ -470,6 +492,9 @@ class Traffic:
         if fire is not None and _any(fire):
             m[TIMER, fire] = 0.0
             fire &= v >= 1.0
+            if self._j_box.size:  # no lane changes at junctions (nor just before them)
+                for lo, hi in self._j_box:
+                    fire &= (m[X] < lo - NO_LANE_CHANGE_DISTANCE) | (m[X] > hi + NO_LANE_CHANGE_DISTANCE)
             if _any(fire):
                 self._mobil(
                     fire.nonzero()[0],
@@ -544,7 +569,9 @@ class Traffic:
             return
         lo, hi = ego_x - self.behind, ego_x + self.ahead
         for j, jn in enumerate(self.geometry.junctions):
-            inside = lo <= jn.x <= hi
+            # simulated only while its conflict area is well inside the window, so that no
+            # main-road vehicle is spawned near it
+            inside = lo + JUNCTION_WINDOW_MARGIN <= jn.box_lo and jn.box_hi <= hi - JUNCTION_WINDOW_MARGIN
             if inside and not self.active[j]:
                 self.active[j] = True
                 self._fill_crossing(j)
@@ -577,21 +604,122 @@ class Traffic:
                     self.add_crossing(j, c, s_i, v0, vd, length, width, off)
                     v_lead = v0
 
-    def _main_blocks_junction(self, jn, ego: tuple[float, float, float, float, float]) -> bool:
-        """Is a main-road vehicle (ego included) in the conflict area or within the gap time of it?"""
+    def _stream_entries(
+        self, ego: tuple[float, float, float, float, float]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Main-road streams as (lane, x, length, v, v_max, dir) entries, one per occupied lane.
+
+        A vehicle changing lane is an entry of both lanes; the ego is an entry of every lane
+        its footprint overlaps (if it is in its lanes), with ``v_max`` its reference speed.
+        """
         m = self.main
-        lo, hi, t_gap = jn.box_lo, jn.box_hi, self.gap_time
-        ex, ey, ev, elen, _ = ego
-        f, r = ex + elen / 2, ex - elen / 2
-        if (f >= lo and r <= hi) or (f < lo and lo - f < ev * t_gap):
-            return True
-        if not self.n_main:
-            return False
-        # p: distance of the area's centre ahead of each vehicle along its travel direction;
-        # blocking while not fully past (p > -reach0) and no more than v t_gap away (p < v t_gap + reach0)
-        reach0 = m[LEN] * 0.5 + 0.5 * (hi - lo)
-        p = (0.5 * (lo + hi) - m[X]) * m[DIR]
-        return bool(_any((p > -reach0) & (p < m[V] * t_gap + reach0)))
+        lane_now = self._lane_now()
+        ch = (lane_now != self.lane).nonzero()[0]
+        lanes = [lane_now, self.lane[ch]]
+        cols = [np.arange(self.n_main), ch]
+        idx = np.concatenate(cols)
+        e_lane = np.concatenate(lanes)
+        e_x, e_len, e_v, e_dir = m[X, idx], m[LEN, idx], m[V, idx], m[DIR, idx]
+        e_vmax = np.maximum(m[VDES, idx], e_v)
+        g = self.geometry
+        ex, ey, ev, elen, evdes = ego
+        if -g.half_width <= ey <= 0.0:
+            w, hw = g.lane_width, self.ego_half_width
+            k_lo = max(int(math.floor(-(ey + hw) / w)), 0)
+            k_hi = min(int(math.floor(-(ey - hw) / w)), g.lanes - 1)
+            k = k_hi - k_lo + 1
+            e_lane = np.concatenate([e_lane, np.arange(k_lo, k_hi + 1)])
+            e_x = np.concatenate([e_x, np.full(k, ex)])
+            e_len = np.concatenate([e_len, np.full(k, elen)])
+            e_v = np.concatenate([e_v, np.full(k, max(ev, 0.0))])
+            e_vmax = np.concatenate([e_vmax, np.full(k, max(ev, evdes))])
+            e_dir = np.concatenate([e_dir, np.ones(k)])
+        return e_lane, e_x, e_len, e_v, e_vmax, e_dir
+
+    def _lane_intervals(self, jn, sel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Centre arc lengths (n_sel, 2n) between which crossing vehicles ``sel`` overlap each main lane band."""
+        c = self.cross
+        ext = 0.5 * c[CLEN, sel] * jn.sin + 0.5 * c[CWID, sel] * abs(jn.cos) + 0.5 * self.geometry.lane_width
+        sigma = c[CDY, sel][:, None]  # the vehicle's own line (its lateral offset included)
+        rel = self.lane_y[None, :] - c[CBY, sel][:, None]
+        a = (rel - ext[:, None]) / sigma
+        b = (rel + ext[:, None]) / sigma
+        return np.minimum(a, b), np.maximum(a, b)
+
+    def _conflict_times(self, jn, sel: np.ndarray, streams) -> tuple[np.ndarray, ...]:
+        """Per crossing vehicle ``sel`` x stream entry: when the crossing vehicle enters / clears
+        the entry's lane and when the entry reaches / clears the conflict area of that pair.
+
+        Returns ``(relevant, t_in, t_out, t_arr, t_clear)`` of shape (n_sel, n_entries):
+        ``relevant`` is False where the crossing vehicle has already cleared the lane or the
+        main-road vehicle has passed the conflict area.
+        """
+        c = self.cross
+        e_lane, e_x, e_len, e_v, e_vmax, e_dir = streams
+        s, v, v_des = c[CS, sel], c[CV, sel], c[CVDES, sel]
+        s_lo, s_hi = self._lane_intervals(jn, sel)
+        s_lo, s_hi = s_lo[:, e_lane], s_hi[:, e_lane]  # (n_sel, n_entries)
+        d_in = np.maximum(s_lo - s[:, None], 0.0)
+        d_out = s_hi - s[:, None]
+        # the crossing vehicle enters at the earliest (IDM's a_max) and clears as predicted
+        # with crossing_acceleration
+        t_in = travel_time(d_in, v[:, None], COMFORT_ACC_MAX, v_des[:, None])
+        t_out = travel_time(np.maximum(d_out, 0.0), v[:, None], self.cross_acc, v_des[:, None])
+        lane_c = self.cross_lane[sel]
+        lo = jn.pair_conflict_lo[lane_c][:, e_lane]
+        hi = jn.pair_conflict_hi[lane_c][:, e_lane]
+        half = 0.5 * e_len
+        fwd = e_dir > 0.0
+        # distance of the entry's front to the area and of its rear past it, along its travel
+        a_in = np.where(fwd, lo - (e_x + half), (e_x - half) - hi)
+        a_out = np.where(fwd, hi - (e_x - half), (e_x + half) - lo)
+        # the main-road vehicle arrives at the earliest (speeding up at crossing_main_acceleration
+        # to at most its desired speed) and
+        # clears at the latest (at its present speed; never while standing)
+        t_arr = travel_time(np.maximum(a_in, 0.0), e_v, self.main_acc, e_vmax)
+        t_clear = np.where(e_v > 0.5, np.maximum(a_out, 0.0) / np.maximum(e_v, 0.5), np.inf)
+        relevant = (d_out > 0.0) & (a_out > 0.0)
+        return relevant, t_in, t_out, t_arr, t_clear
+
+    def _accepts_gap(self, jn, sel: np.ndarray, streams) -> np.ndarray:
+        """Gap acceptance of crossing vehicles ``sel`` (bool per vehicle).
+
+        For every main-road stream it will cross (the ego included), each vehicle of that
+        stream must either reach the pair's conflict area ``crossing_gap_margin`` after the
+        crossing vehicle has cleared the lane, or have left it ``crossing_gap_margin`` before
+        the crossing vehicle enters it. Lanes already cleared and vehicles already past the
+        area do not count.
+        """
+        if not streams[0].size:
+            return np.ones(sel.size, dtype=bool)
+        relevant, t_in, t_out, t_arr, t_clear = self._conflict_times(jn, sel, streams)
+        m = self.gap_margin
+        ok = (t_arr >= t_out + m) | (t_clear <= t_in - m) | ~relevant
+        return np.logical_and.reduce(ok, axis=1)
+
+    def _update_holds(self, jn, sel: np.ndarray, streams) -> None:
+        """Safety net behind the gap acceptance, for committed crossing vehicles ``sel`` on the road.
+
+        A vehicle that is not waiting starts to wait (``CHOLD`` = the arc length where its
+        footprint would enter the lane) before a main lane it has not entered yet when a
+        vehicle of that stream occupies the conflict area or may reach it before the
+        crossing vehicle has cleared the lane (half the gap margin). A waiting vehicle goes on
+        only when the rest of its path passes the full gap acceptance again.
+        """
+        c = self.cross
+        if not streams[0].size:
+            c[CHOLD, sel] = np.inf
+            return
+        relevant, t_in, t_out, t_arr, t_clear = self._conflict_times(jn, sel, streams)
+        s_lo = self._lane_intervals(jn, sel)[0][:, streams[0]]
+        s = c[CS, sel][:, None]
+        ahead = s_lo > s - 0.5  # lanes not yet entered (a waiting vehicle stands at s_lo)
+        held = np.isfinite(c[CHOLD, sel])
+        m = np.where(held, self.gap_margin, 0.5 * self.gap_margin)[:, None]
+        conflict = relevant & ahead & (t_arr < t_out + m) & (t_clear > t_in - m)
+        hold = np.where(conflict, s_lo, np.inf).min(axis=1)
+        # a waiting vehicle keeps (or moves back) its place until the whole rest of its path is clear
+        c[CHOLD, sel] = np.where(held & np.isfinite(hold), np.minimum(c[CHOLD, sel], hold), hold)
 
     def _step_crossing(self, ego: tuple[float, float, float, float, float]) -> None:
         dt = self.dt
@@ -600,8 +728,6 @@ class Traffic:
         if not _any(self.active):
             self._obstacles = (np.zeros(0, dtype=np.int64), np.zeros(0))
             return
-        for j in np.flatnonzero(self.active):
-            self.permission[j] = not self._main_blocks_junction(self.geometry.junctions[j], ego)
         if self._cross_dirty:
             self._sort_cross()
         c = self.cross
@@ -613,33 +739,55 @@ class Traffic:
             inter *= self._cross_lead_ok
             stop = c[CSTOP]
             front = s + 0.5 * length
-            permitted = self.permission[cj]
-            # a vehicle near its stop line that has the gap commits: it will not stop any more,
-            # and main-road traffic yields to it from now on (obstacles below)
             uncommitted = c[CCOMMIT] == 0.0
-            go = uncommitted & permitted & (front >= stop - COMMIT_DISTANCE)
-            if _any(go):
-                c[CCOMMIT, go] = 1.0
-                uncommitted &= ~go
-            waiting = uncommitted & ~permitted
-            if _any(waiting):  # the stop line is a standing leader (front stops at the line)
+            near = uncommitted & (front >= stop - COMMIT_DISTANCE)
+            on_road = (~uncommitted) & (s - 0.5 * length < self._j_exit[cj, self.cross_lane])
+            if _any(near) or _any(on_road):
+                streams = self._stream_entries(ego)
+                for j in np.unique(cj[near | on_road]):
+                    jn = self.geometry.junctions[j]
+                    # a vehicle near its stop line that has the gap commits: it no longer stops
+                    cand = (near & (cj == j)).nonzero()[0]
+                    if cand.size:
+                        go = cand[self._accepts_gap(jn, cand, streams)]
+                        c[CCOMMIT, go] = 1.0
+                    moving = (on_road & (cj == j)).nonzero()[0]
+                    if moving.size:
+                        self._update_holds(jn, moving, streams)
+            hold = c[CHOLD]
+            uncommitted = c[CCOMMIT] == 0.0
+            if _any(uncommitted):  # the stop line is a standing leader (front stops at the line)
                 # equilibrium d = d*(v=0) = s0 + L/2 puts the front bumper on the line
                 inter_stop = idm_interaction(v, stop + DISTANCE_WANTED - s, 0.0, 0.5 * length)
-                inter_stop *= waiting
+                inter_stop *= uncommitted
                 np.maximum(inter, inter_stop, out=inter)
+            held = np.isfinite(hold) & (c[CCOMMIT] > 0.0)
+            if _any(held):  # a committed vehicle waits before a lane it cannot enter safely
+                d_hold = np.where(held, hold - s + DISTANCE_WANTED + 0.5 * length, 1e9)
+                inter_hold = idm_interaction(v, d_hold, 0.0, 0.5 * length)
+                inter_hold *= held
+                np.maximum(inter, inter_hold, out=inter)
             acc = idm_free(v, v_des)
             acc -= inter
             np.minimum(np.maximum(acc, -ACC_MAX, out=acc), ACC_MAX, out=acc)
             v_new = np.maximum(v + acc * dt, 0.0)
             c[CV] = v_new
+            exit_ = self._j_exit[cj, self.cross_lane]
+            before = s - 0.5 * length < exit_
             c[CS] += v_new * dt
+            self.crossings += int(np.count_nonzero(before & (c[CS] - 0.5 * length >= exit_)))
             c[CCOMMIT, c[CS] + 0.5 * length > stop + 1.0] = 1.0  # overran the line
         self._obstacles = self._crossing_obstacles()
         if self.streaming and self.steps % self.spawn_interval == 0:
             self._stream_crossing()
 
     def _crossing_obstacles(self) -> tuple[np.ndarray, np.ndarray]:
-        """Main-lane obstacles (lane, s) in front of every lane a committed crossing vehicle will still cross."""
+        """Main-lane obstacles (lane, s): each lane band a committed crossing vehicle occupies,
+        or enters within ``crossing_obstacle_lookahead`` seconds, at its pair conflict area.
+
+        Main-road traffic does not yield to crossing vehicles that are waiting or still to come:
+        it only brakes for one that is (about to be) inside its lane.
+        """
         c = self.cross
         if not c.shape[1]:
             return np.zeros(0, dtype=np.int64), np.zeros(0)
@@ -648,23 +796,27 @@ class Traffic:
         if not _any(busy):
             return np.zeros(0, dtype=np.int64), np.zeros(0)
         lanes_out, s_out = [], []
-        half_w = 0.5 * self.geometry.lane_width
         n = self.geometry.lanes
         for j in np.unique(cj[busy]):
             jn = self.geometry.junctions[j]
-            sel = busy & (cj == j)
-            lane_c = cl[sel]
-            sigma = jn.cross_sigma[lane_c]
-            y_c = jn.cross_y0[lane_c] + sigma * c[CS, sel]
-            ext = 0.5 * c[CLEN, sel] * jn.sin + 0.5 * c[CWID, sel] * abs(jn.cos)
-            up = sigma > 0
-            trailing = np.where(up, y_c - ext, y_c + ext)
-            ly = self.lane_y[None, :]
-            blocked = np.where(up[:, None], ly + half_w > trailing[:, None], ly - half_w < trailing[:, None])
-            lanes = _any(blocked, axis=0).nonzero()[0]
+            sel = (busy & (cj == j)).nonzero()[0]
+            s_lo, s_hi = self._lane_intervals(jn, sel)
+            s = c[CS, sel][:, None]
+            reach = s + c[CV, sel][:, None] * self.obstacle_lookahead + 1.0
+            reach = np.minimum(reach, c[CHOLD, sel][:, None])  # not into a lane it waits for
+            inside = (reach > s_lo) & (s < s_hi)
+            lanes = _any(inside, axis=0).nonzero()[0]
             if lanes.size:
+                # main-road traffic stops before the crossing road, not between its lanes ...
                 lanes_out.append(lanes)
                 s_out.append(np.where(lanes < n, jn.lane_conflict_lo[lanes], -jn.lane_conflict_hi[lanes]))
+                # ... and a vehicle already on the crossing road stops before the crossing lane itself
+                rows, pair_lanes = inside.nonzero()
+                lane_c = cl[sel][rows]
+                lo = jn.pair_conflict_lo[lane_c, pair_lanes]
+                hi = jn.pair_conflict_hi[lane_c, pair_lanes]
+                lanes_out.append(pair_lanes)
+                s_out.append(np.where(pair_lanes < n, lo, -hi))
         if not lanes_out:
             return np.zeros(0, dtype=np.int64), np.zeros(0)
         return np.concatenate(lanes_out), np.concatenate(s_out)
@@ -747,6 +899,15 @@ class Traffic:
                 new.append((x, 0.0, v0, v_des, length, width, off))
                 new_lane.append(lane)
                 x_max, v_max = x, v0
+        if new and _any(self.active):
+            # never spawn onto or just before a simulated junction (an emptied lane is refilled
+            # across the whole window at once)
+            xs_new = np.array([row[0] for row in new])
+            keep = np.ones(xs_new.size, dtype=bool)
+            for lo_j, hi_j in self._j_box[self.active]:
+                keep &= (xs_new < lo_j - JUNCTION_WINDOW_MARGIN) | (xs_new > hi_j + JUNCTION_WINDOW_MARGIN)
+            new = [row for row, k in zip(new, keep) if k]
+            new_lane = [lane for lane, k in zip(new_lane, keep) if k]
         if new:
             cols = np.zeros((N_MAIN_FIELDS, len(new)))
             arr = np.array(new).T
