@@ -43,7 +43,7 @@ def test_car_ahead_fills_slot_zero_and_empty_slots_are_zero(env):
     assert np.all(sur[1:] == 0.0)
 
 
-def test_slots_sorted_by_distance_and_in_ego_frame(env):
+def test_slots_by_priority_then_distance_and_in_ego_frame(env):
     obs, _ = env.place_scene(
         ego={"x": 100.0, "y": LANE1_Y, "u": 10.0, "phi": 0.1},
         vehicles=[
@@ -55,12 +55,14 @@ def test_slots_sorted_by_distance_and_in_ego_frame(env):
     )
     sur = _raw(env, obs)[BLOCKS["o_sur"] :].reshape(8, 8)
     assert sur[:3, 7].tolist() == [1.0, 1.0, 1.0] and np.all(sur[3:] == 0.0)
-    d = np.hypot(sur[:3, 0], sur[:3, 1])
-    assert np.all(np.diff(d) > 0)
+    # slot 0: the leader in the ego's lane (40 m ahead), although the other two are nearer;
+    # slot 1: the same-direction neighbour behind-left; slot 2: the oncoming vehicle
+    assert sur[0, 4] == pytest.approx(9.0, abs=1e-4) and sur[0, 0] > 35.0
+    assert sur[1, 4] == pytest.approx(11.0, abs=1e-4) and sur[2, 4] == pytest.approx(12.0, abs=1e-4)
     # vehicle behind-left: world offset (-10, +3.75) rotated by -phi
     c, s = math.cos(0.1), math.sin(0.1)
-    assert sur[0, 0] == pytest.approx(-10 * c + W * s, abs=1e-3)
-    assert sur[0, 1] == pytest.approx(10 * s + W * c, abs=1e-3)
+    assert sur[1, 0] == pytest.approx(-10 * c + W * s, abs=1e-3)
+    assert sur[1, 1] == pytest.approx(10 * s + W * c, abs=1e-3)
     # oncoming vehicle: relative heading pi - phi
     onc = sur[np.argmin(np.abs(sur[:3, 4] - 12.0))]
     assert onc[2] == pytest.approx(math.cos(math.pi - 0.1), abs=1e-4)
@@ -121,9 +123,10 @@ def test_costs_of_a_car_five_metres_ahead(env):
     ct = info["cost_terms"]
     gap = 5.0 - 4.8  # centre distance minus the half lengths (4.8 m ego, 4.8 m car)
     assert ct["c_front"] == pytest.approx(5.0 * (1 - math.tanh(gap / (u * 0.5))))
-    assert ct["c_space_front"] == pytest.approx(5.0 * (1 - math.tanh(gap / 12.0)))
+    assert ct["c_space_front"] == pytest.approx(5.0 * (1 - math.tanh(5.0 / 12.0)))  # centre distance
     assert ct["c_space_side"] == 0.0
-    assert ct["c_b"] == pytest.approx(1.0 * (1 - math.tanh(1.5 * W / 1.8)))
+    # c_b: the body's clearance to the nearer road edge (the middle lane: 1.5 w - W / 2) over d_b = 0.3
+    assert ct["c_b"] == pytest.approx(1.0 * (1 - math.tanh((1.5 * W - 1.0) / 0.3)))
     assert ct["collision"] == 0.0 and ct["out_of_area"] == 0.0
     assert info["cost"] == pytest.approx(ct["c_front"] + ct["c_space"] + ct["c_b"])
     assert info["event"] == "braking"  # front gap below 5 m
@@ -132,12 +135,25 @@ def test_costs_of_a_car_five_metres_ahead(env):
         ego={"x": 100.0, "y": LANE1_Y, "u": u}, vehicles=[{"x": 101.0, "lane": 0, "speed": u}]
     )
     ct = info["cost_terms"]
-    gap_y = W - (2.0 + 1.9) / 2
-    assert ct["c_space_side"] == pytest.approx(1.0 * (1 - math.tanh(gap_y / 2.0)))
+    assert ct["c_space_side"] == pytest.approx(1.0 * (1 - math.tanh(W / 2.0)))  # lateral centre distance
     assert ct["c_front"] == 0.0 and ct["c_space_front"] == 0.0
+    # oncoming vehicles, vehicles two lanes away and beyond the longitudinal window are not alongside
+    for veh in ({"x": 101.0, "lane": 3}, {"x": 101.0, "lane": 2, "y": LANE1_Y - 2 * W}, {"x": 108.0, "lane": 0}):
+        _, info = env.place_scene(ego={"x": 100.0, "y": -0.5 * W, "u": u}, vehicles=[{**veh, "speed": u}])
+        assert info["cost_terms"]["c_space_side"] == 0.0, veh
     # at a standstill the front term uses v_eps
     _, info = env.place_scene(ego={"x": 100.0, "y": LANE1_Y, "u": 0.0}, vehicles=[{"x": 110.0, "lane": 1}])
     assert info["cost_terms"]["c_front"] == pytest.approx(5.0 * (1 - math.tanh(5.2 / (1.0 * 0.5))))
+
+
+def test_boundary_cost_is_small_in_every_lane_centre(env):
+    for lane in range(3):
+        _, info = env.place_scene(ego={"x": 100.0, "y": -(lane + 0.5) * W, "u": 10.0})
+        assert info["cost_terms"]["c_b"] <= 0.01
+        assert info["cost"] <= 0.01  # an empty road costs (almost) nothing
+    # touching the right road edge costs rho_b
+    _, info = env.place_scene(ego={"x": 100.0, "y": -3 * W + 1.0, "u": 10.0})
+    assert info["cost_terms"]["c_b"] == pytest.approx(1.0)
 
 
 def test_reward_terms_hand_computed(env):
@@ -193,7 +209,8 @@ def test_pure_reward_and_cost_functions():
         "d_side": 1.8,
         "d_st": 12.0,
         "d_ss": 2.0,
-        "d_b": 1.8,
+        "d_b": 0.3,
+        "d_side_window": 2.0,
         "v_eps": 1.0,
     }
     # the worst vehicle counts; vehicles outside the front area do not
@@ -295,3 +312,45 @@ def test_arrival_can_be_terminal_as_in_the_spec():
 def test_arrival_terminates_must_be_a_bool():
     with pytest.raises(ValueError, match="arrival_terminates"):
         gym.make("multilane-v0", config={"arrival_terminates": "yes"}).reset(seed=0)
+
+
+def test_slot_priority_classes():
+    from sb3_dsach.envs.observation import slot_priority
+
+    dx = np.array([30.0, 60.0, -20.0, -50.0, 10.0, 10.0, 5.0, 20.0])
+    lane_offset = np.array([0.0, 0.0, 0.0, 1.0, -1.0, 2.0, 99.0, 0.0])
+    same = np.array([True, True, True, True, True, True, False, False])
+    crossing = np.array([False, False, False, False, False, False, True, True])
+    got = slot_priority(dx, lane_offset, same, crossing, d_front=50.0, d_behind=30.0)
+    # leader ahead; beyond d_front; behind in lane; adjacent too far behind; adjacent; two lanes
+    # away; a crossing vehicle outside the ego's lanes; a crossing vehicle inside its lane ahead
+    assert got.tolist() == [0, 3, 1, 3, 1, 3, 2, 0]
+
+
+def test_leader_always_observed_in_a_full_episode():
+    """The nearest vehicle ahead in the ego's lane (within 50 m) is in a slot at every step."""
+    env = gym.make("multilane-v0", config={"duration": 40.0}).unwrapped
+    with_leader = 0
+    for seed in range(6):
+        obs, _ = env.reset(seed=seed)
+        done, steps = False, 0
+        while not done:
+            obs, _, terminated, truncated, _ = env.step(np.array([0.0, 0.0]))
+            done = terminated or truncated
+            steps += 1
+            xs, ys, _, _, ls, _ = env.traffic.vehicles()
+            x, y = env.state[0], env.state[1]
+            g = env.geometry
+            lane = g.ego_lane_of(y)
+            in_lane = (np.floor(-ys / g.lane_width) == lane) & (ys <= 0.0) & (ys >= -g.half_width)
+            ahead = in_lane & (xs - x >= 0.0) & (xs - x <= 50.0)
+            if not ahead.any():
+                continue
+            with_leader += 1
+            k = int(np.flatnonzero(ahead)[np.argmin(xs[ahead])])
+            sur = _raw(env, obs)[BLOCKS["o_sur"] :].reshape(8, 8)
+            seen = sur[sur[:, 7] == 1.0]
+            c, s = math.cos(env.state[2]), math.sin(env.state[2])
+            x_e = (xs[k] - x) * c + (ys[k] - y) * s
+            assert np.min(np.abs(seen[:, 0] - x_e)) < 1e-3, f"seed {seed} step {steps}: leader missing"
+    assert with_leader > 100  # the check ran on many steps

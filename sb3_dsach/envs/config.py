@@ -54,7 +54,8 @@ COST_WEIGHTS: dict[str, float] = {
     "d_side": 1.8,
     "d_st": 12.0,
     "d_ss": 2.0,
-    "d_b": 1.8,
+    "d_b": 0.3,  # the paper's 1.8 m, read on the body's clearance to the edge (docs/environment.md)
+    "d_side_window": 2.0,  # [m] longitudinal gap within which an adjacent-lane vehicle is alongside
     "v_eps": 1.0,
     "collision_penalty": 100.0,
     "out_of_area_penalty": 400.0,
@@ -117,6 +118,9 @@ MULTILANE_DEFAULTS: dict[str, Any] = {
     # observation
     "surrounding_vehicles": 8,  # M
     "perception_distance": 80.0,  # [m] vehicles farther than this are not observed
+    # slots go first to the ego's lane ahead (d_front), then to same-direction neighbours from
+    # observation_behind behind to d_front ahead, then to crossing vehicles on the ego's path
+    "observation_behind": 30.0,  # [m]
     "observation_scales": dict(OBSERVATION_SCALES),
     # reward and cost
     "reward_weights": dict(REWARD_WEIGHTS),
@@ -321,6 +325,7 @@ def validate_config(config: dict[str, Any]) -> None:
             f"config['surrounding_vehicles'] = {m!r}: the 93-float observation is defined for M = 8"
         )
     _positive(config, "perception_distance")
+    _positive(config, "observation_behind", strict=False)
     for key, defaults in _NESTED.items():
         for name in defaults:
             value = config[key][name]

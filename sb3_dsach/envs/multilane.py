@@ -28,6 +28,7 @@ from sb3_dsach.envs.observation import (
     assemble,
     observation_scale_vector,
     reference_errors,
+    slot_priority,
     surrounding_block,
     to_ego_frame,
     wrap_to_pi,
@@ -117,6 +118,7 @@ class MultiLaneEnv(AbstractEnv):
         self._ego_length = float(cfg["ego_length"])
         self._ego_width = float(cfg["ego_width"])
         self._perception = float(cfg["perception_distance"])
+        self._obs_behind = float(cfg["observation_behind"])
         self._radius = max(self._perception, cfg["cost_weights"]["d_front"] + 10.0)
         self._rw = dict(cfg["reward_weights"])
         self._cw = dict(cfg["cost_weights"])
@@ -232,8 +234,15 @@ class MultiLaneEnv(AbstractEnv):
         d_left, d_right = g.boundary_distances(y)
         out_of_area = d_left < 0.0 or d_right < 0.0
         arrived = (not crashed) and (not out_of_area) and x >= g.x_end
-        o_sur = surrounding_block(x_e, y_e, h_rel, vs, ls, ws, self._perception)
-        cterms = cost_terms(x_e, y_e, ls, ws, self._ego_length, self._ego_width, u, d_left, d_right, self._cw)
+        lane_offset, same_direction, pending = self._relations(xs, ys, x, y)
+        priority = slot_priority(
+            xs - x, lane_offset, same_direction, pending, self._cw["d_front"], self._obs_behind
+        )
+        o_sur = surrounding_block(x_e, y_e, h_rel, vs, ls, ws, self._perception, priority=priority)
+        side = same_direction & (np.abs(lane_offset) == 1)
+        cterms = cost_terms(
+            x_e, y_e, ls, ws, self._ego_length, self._ego_width, u, d_left, d_right, self._cw, side=side
+        )
         front_gap = cterms.pop("front_gap")
         cterms["collision"] = self._cw["collision_penalty"] if crashed else 0.0
         cterms["out_of_area"] = self._cw["out_of_area_penalty"] if out_of_area else 0.0
@@ -285,6 +294,18 @@ class MultiLaneEnv(AbstractEnv):
             "n_vehicles": self.traffic.n_vehicles,
         }
         return obs, info
+
+    def _relations(
+        self, xs: np.ndarray, ys: np.ndarray, x: float, y: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per vehicle at world (xs, ys) (as returned by ``traffic.vehicles``): its lane relative
+        to the ego's (99 outside the ego's direction), whether it is a main-road vehicle of the
+        ego's direction, and whether it is a crossing vehicle still to cross ahead of the ego."""
+        g = self.geometry
+        direction, pending = self.traffic.vehicle_kinds((x - self._radius, x + self._radius), x)
+        in_lanes = (ys >= -g.half_width) & (ys <= 0.0)
+        lane_offset = np.where(in_lanes, np.floor(-ys / g.lane_width) - g.ego_lane_of(y), 99.0)
+        return lane_offset, direction > 0.0, pending
 
     # ------------------------------------------------------------------ reference candidates
     def _candidate_lanes(self) -> dict[str, int | None]:

@@ -81,6 +81,39 @@ def to_ego_frame(
     return dx * c + dy * s, -dx * s + dy * c, heading - phi
 
 
+#: Slot priority classes (lower first), see :func:`slot_priority`.
+PRIORITY_LEADER, PRIORITY_NEIGHBOUR, PRIORITY_CROSSING, PRIORITY_OTHER = range(4)
+
+
+def slot_priority(
+    dx: np.ndarray,
+    lane_offset: np.ndarray,
+    same_direction: np.ndarray,
+    crossing_on_path: np.ndarray,
+    d_front: float,
+    d_behind: float,
+) -> np.ndarray:
+    """Priority class of each vehicle for the observation slots.
+
+    ``dx``: longitudinal distance ahead of the ego (world x); ``lane_offset``: the vehicle's
+    lane band relative to the ego's lane (0 same lane, +-1 adjacent, larger otherwise, for
+    any vehicle whose footprint is inside the ego's direction); ``same_direction``: a
+    main-road vehicle of the ego's direction; ``crossing_on_path``: a crossing vehicle that
+    approaches or is inside a conflict area ahead of the ego.
+
+    0: anything in the ego's lane ahead within ``d_front``; 1: same-direction vehicles in the
+    ego's lane behind within ``d_behind`` and in the adjacent lanes from ``d_behind`` behind to
+    ``d_front`` ahead; 2: crossing vehicles on the ego's path; 3: everything else.
+    """
+    out = np.full(dx.shape, PRIORITY_OTHER, dtype=np.int64)
+    out[crossing_on_path] = PRIORITY_CROSSING
+    window = (dx >= -d_behind) & (dx <= d_front)
+    neighbour = same_direction & window & (np.abs(lane_offset) <= 1)
+    out[neighbour] = PRIORITY_NEIGHBOUR
+    out[(lane_offset == 0) & (dx >= 0.0) & (dx <= d_front)] = PRIORITY_LEADER
+    return out
+
+
 def surrounding_block(
     x_e: np.ndarray,
     y_e: np.ndarray,
@@ -90,17 +123,20 @@ def surrounding_block(
     width: np.ndarray,
     perception: float,
     m: int = N_SURROUNDING,
+    priority: np.ndarray | None = None,
 ) -> np.ndarray:
-    """``o_sur``: the ``m`` nearest vehicles within ``perception`` (centre distance), nearest first.
+    """``o_sur``: ``m`` vehicles within ``perception`` (centre distance).
 
-    Each slot is ``x, y, cos, sin, speed, length, width, mask``; empty slots are zeros.
+    Ordered by ``priority`` class (:func:`slot_priority`; all equal if None), then nearest
+    first. Each slot is ``x, y, cos, sin, speed, length, width, mask``; empty slots are zeros.
     """
     out = np.zeros((m, SUR_FEATURES))
     if x_e.size:
         d2 = x_e * x_e + y_e * y_e
         idx = (d2 <= perception * perception).nonzero()[0]
         if idx.size:
-            idx = idx[d2[idx].argsort(kind="stable")[:m]]
+            key = d2[idx] if priority is None else priority[idx] * 1.0e9 + d2[idx]
+            idx = idx[key.argsort(kind="stable")[:m]]
             k = idx.size
             h = h_rel[idx]
             out[:k, 0] = x_e[idx]

@@ -12,9 +12,17 @@ Cost (per step, >= 0): positions of the other vehicles in the ego frame, bumper 
 worst vehicle of each term::
 
     c_front = rho_ft (1 - tanh(gap_x / (max(v_x, v_eps) dt_ft)))   0 <= x <= d_front, |y| <= d_side
-    c_space = rho_fs (1 - tanh(gap_x / d_st))                       same front area
-            + rho_ss (1 - tanh(gap_y / d_ss))                       longitudinal overlap (alongside)
-    c_b     = rho_b  (1 - tanh(max(min(d_left, d_right), 0) / d_b))
+    c_space = rho_fs (1 - tanh(x / d_st))                           same front area
+            + rho_ss (1 - tanh(|y| / d_ss))                         A_side (below)
+    c_b     = rho_b  (1 - tanh(g_b / d_b))
+
+``c_front`` measures the bumper gap (a time headway that still bites at low speed), the
+``c_space`` terms the paper's centre coordinates ``x_sur``, ``y_sur``. ``A_side``: same-direction vehicles in the lanes next to the ego's whose longitudinal gap
+is below ``d_side_window`` (|x| < (L_ego + L) / 2 + d_side_window); ``|y|`` is their
+lateral centre distance (the paper's ``y_sur``). ``g_b = max(min(d_left, d_right) -
+W_ego / 2, 0)`` is the clearance between the ego's body and the nearer road edge (the
+centre line or the right edge): a centred ego in any lane pays ``c_b`` < 0.01 with
+``d_b`` = 0.3 m (docs/environment.md, "Costs").
 
 plus ``collision`` (100) and ``out_of_area`` (400) penalties.
 """
@@ -77,8 +85,12 @@ def cost_terms(
     d_left: float,
     d_right: float,
     weights: Mapping[str, float],
+    side: np.ndarray | None = None,
 ) -> dict[str, float]:
     """Safety cost terms (without the collision / out-of-area penalties).
+
+    ``side`` marks the vehicles that may belong to ``A_side`` (same direction, adjacent
+    lane); None: every vehicle may.
 
     Returns ``c_front``, ``c_space_front``, ``c_space_side``, ``c_space`` (their sum),
     ``c_b`` and ``front_gap`` (smallest front bumper gap in the front area, inf if none).
@@ -93,13 +105,16 @@ def cost_terms(
             front_gap = float(gap_x[front].min())
             v = max(v_x, weights["v_eps"])
             c_front = weights["rho_ft"] * (1.0 - math.tanh(front_gap / (v * weights["dt_ft"])))
-            c_space_front = weights["rho_fs"] * (1.0 - math.tanh(front_gap / weights["d_st"]))
-        side = np.abs(x_e) < half_l
-        if _any(side):
-            gap_y = np.maximum(np.abs(y_e[side]) - 0.5 * (ego_width + width[side]), 0.0)
-            c_space_side = weights["rho_ss"] * (1.0 - math.tanh(float(gap_y.min()) / weights["d_ss"]))
-    d_min = max(min(d_left, d_right), 0.0)
-    c_b = weights["rho_b"] * (1.0 - math.tanh(d_min / weights["d_b"]))
+            x_front = float(x_e[front].min())  # the paper's x_sur: centre distance
+            c_space_front = weights["rho_fs"] * (1.0 - math.tanh(x_front / weights["d_st"]))
+        alongside = np.abs(x_e) < half_l + weights["d_side_window"]
+        if side is not None:
+            alongside &= side
+        if _any(alongside):
+            y_min = float(np.abs(y_e[alongside]).min())
+            c_space_side = weights["rho_ss"] * (1.0 - math.tanh(y_min / weights["d_ss"]))
+    g_b = max(min(d_left, d_right) - 0.5 * ego_width, 0.0)
+    c_b = weights["rho_b"] * (1.0 - math.tanh(g_b / weights["d_b"]))
     return {
         "c_front": c_front,
         "c_space_front": c_space_front,

@@ -959,3 +959,26 @@ class Traffic:
             cv[1] = c[CBY] + c[CS] * c[CDY]
             out = np.concatenate([out, cv], axis=1)
         return tuple(out)
+
+    def vehicle_kinds(self, mask_x: tuple[float, float] | None, ego_x: float) -> tuple[np.ndarray, np.ndarray]:
+        """(direction, pending) of the vehicles :meth:`vehicles` returns for the same mask.
+
+        ``direction``: +1 / -1 for main-road vehicles (ego's direction / oncoming), 0 for
+        crossing vehicles; ``pending``: a crossing vehicle that has not cleared the main road
+        yet at a junction whose conflict area is not behind the ego.
+        """
+        m = self.main
+        direction = m[DIR] if mask_x is None else m[DIR, (m[X] > mask_x[0]) & (m[X] < mask_x[1])]
+        c = self.cross
+        if not c.shape[1]:
+            return direction, np.zeros(direction.size, dtype=bool)
+        cross_sel = np.ones(c.shape[1], dtype=bool)
+        if mask_x is not None:
+            cx = c[CBX] + c[CS] * c[CDX]
+            cross_sel = (cx > mask_x[0]) & (cx < mask_x[1])
+        cj, cl = self.cross_j[cross_sel], self.cross_lane[cross_sel]
+        c = c[:, cross_sel]
+        pending = (c[CS] - 0.5 * c[CLEN] < self._j_exit[cj, cl]) & (self._j_box[cj, 1] > ego_x)
+        n_main = direction.size
+        direction = np.concatenate([direction, np.zeros(cj.size)])
+        return direction, np.concatenate([np.zeros(n_main, dtype=bool), pending])
