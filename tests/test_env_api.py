@@ -61,10 +61,18 @@ def test_gymnasium_and_sb3_checkers():
     from gymnasium.utils.env_checker import check_env as gym_check
     from stable_baselines3.common.env_checker import check_env as sb3_check
 
+    import warnings
+
     env = gym.make("multilane-v0")
-    gym_check(env.unwrapped, skip_render_check=True)
-    sb3_check(env, warn=True)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        # both checkers raise on an API violation and warn on questionable choices
+        assert gym_check(env.unwrapped, skip_render_check=True) is None
+        assert sb3_check(env, warn=True) is None
     env.close()
+    # the only accepted remark: the observation Box is unbounded (the features are scaled, not clipped)
+    unexpected = [str(w.message) for w in caught if "infinity" not in str(w.message)]
+    assert unexpected == []
 
 
 def test_info_fields_every_step():

@@ -52,6 +52,7 @@ LANE_CHANGE_MAX_BRAKING_IMPOSED = 2.0
 LANE_CHANGE_DELAY = 1.0
 COMMIT_DISTANCE = 10.0  # [m] a crossing vehicle this close to its stop line commits when it has the gap
 JUNCTION_WINDOW_MARGIN = 40.0  # [m] a junction is simulated while its conflict area is this far inside the window
+STREAM_RANGE = 150.0  # [m] main-road vehicles farther from a junction are ignored by its gap acceptance
 NO_LANE_CHANGE_DISTANCE = 40.0  # [m] main-road traffic does not start lane changes this close to a junction
 MOBIL_CHECK_STEPS = 5  # MOBIL runs every 5 steps for the vehicles whose LANE_CHANGE_DELAY timer expired
 _SQRT_AB = 2.0 * math.sqrt(-COMFORT_ACC_MAX * COMFORT_ACC_MIN)
@@ -650,9 +651,10 @@ class Traffic:
         """Per crossing vehicle ``sel`` x stream entry: when the crossing vehicle enters / clears
         the entry's lane and when the entry reaches / clears the conflict area of that pair.
 
-        Returns ``(relevant, t_in, t_out, t_arr, t_clear)`` of shape (n_sel, n_entries):
+        Returns ``(relevant, t_in, t_out, t_arr, t_clear, s_lo)`` of shape (n_sel, n_entries):
         ``relevant`` is False where the crossing vehicle has already cleared the lane or the
-        main-road vehicle has passed the conflict area.
+        main-road vehicle has passed the conflict area; ``s_lo`` is where the crossing
+        vehicle's footprint enters the entry's lane.
         """
         c = self.cross
         e_lane, e_x, e_len, e_v, e_vmax, e_dir = streams
@@ -679,9 +681,9 @@ class Traffic:
         t_arr = travel_time(np.maximum(a_in, 0.0), e_v, self.main_acc, e_vmax)
         t_clear = np.where(e_v > 0.5, np.maximum(a_out, 0.0) / np.maximum(e_v, 0.5), np.inf)
         relevant = (d_out > 0.0) & (a_out > 0.0)
-        return relevant, t_in, t_out, t_arr, t_clear
+        return relevant, t_in, t_out, t_arr, t_clear, s_lo
 
-    def _accepts_gap(self, jn, sel: np.ndarray, streams) -> np.ndarray:
+    def _accepts_gap(self, times: tuple[np.ndarray, ...]) -> np.ndarray:
         """Gap acceptance of crossing vehicles ``sel`` (bool per vehicle).
 
         For every main-road stream it will cross (the ego included), each vehicle of that
@@ -690,14 +692,12 @@ class Traffic:
         the crossing vehicle enters it. Lanes already cleared and vehicles already past the
         area do not count.
         """
-        if not streams[0].size:
-            return np.ones(sel.size, dtype=bool)
-        relevant, t_in, t_out, t_arr, t_clear = self._conflict_times(jn, sel, streams)
+        relevant, t_in, t_out, t_arr, t_clear, _ = times
         m = self.gap_margin
         ok = (t_arr >= t_out + m) | (t_clear <= t_in - m) | ~relevant
         return np.logical_and.reduce(ok, axis=1)
 
-    def _update_holds(self, jn, sel: np.ndarray, streams) -> None:
+    def _update_holds(self, sel: np.ndarray, times: tuple[np.ndarray, ...]) -> None:
         """Safety net behind the gap acceptance, for committed crossing vehicles ``sel`` on the road.
 
         A vehicle that is not waiting starts to wait (``CHOLD`` = the arc length where its
@@ -707,11 +707,7 @@ class Traffic:
         only when the rest of its path passes the full gap acceptance again.
         """
         c = self.cross
-        if not streams[0].size:
-            c[CHOLD, sel] = np.inf
-            return
-        relevant, t_in, t_out, t_arr, t_clear = self._conflict_times(jn, sel, streams)
-        s_lo = self._lane_intervals(jn, sel)[0][:, streams[0]]
+        relevant, t_in, t_out, t_arr, t_clear, s_lo = times
         s = c[CS, sel][:, None]
         ahead = s_lo > s - 0.5  # lanes not yet entered (a waiting vehicle stands at s_lo)
         held = np.isfinite(c[CHOLD, sel])
@@ -740,20 +736,31 @@ class Traffic:
             stop = c[CSTOP]
             front = s + 0.5 * length
             uncommitted = c[CCOMMIT] == 0.0
+            # candidates: near their stop line and first in their queue (behind a committed
+            # vehicle or none)
             near = uncommitted & (front >= stop - COMMIT_DISTANCE)
+            near &= ~self._cross_lead_ok | ~uncommitted[lead]
             on_road = (~uncommitted) & (s - 0.5 * length < self._j_exit[cj, self.cross_lane])
             if _any(near) or _any(on_road):
-                streams = self._stream_entries(ego)
+                all_streams = self._stream_entries(ego)
                 for j in np.unique(cj[near | on_road]):
                     jn = self.geometry.junctions[j]
-                    # a vehicle near its stop line that has the gap commits: it no longer stops
-                    cand = (near & (cj == j)).nonzero()[0]
-                    if cand.size:
-                        go = cand[self._accepts_gap(jn, cand, streams)]
+                    sel = ((near | on_road) & (cj == j)).nonzero()[0]
+                    # only main-road vehicles near the junction can matter
+                    close = np.abs(all_streams[1] - jn.x) < STREAM_RANGE
+                    streams = tuple(a[close] for a in all_streams)
+                    if not streams[0].size:
+                        c[CCOMMIT, sel[near[sel]]] = 1.0
+                        c[CHOLD, sel] = np.inf
+                        continue
+                    times = self._conflict_times(jn, sel, streams)
+                    cand = near[sel]
+                    if _any(cand):  # a vehicle near its stop line that has the gap commits
+                        go = sel[cand & self._accepts_gap(times)]
                         c[CCOMMIT, go] = 1.0
-                    moving = (on_road & (cj == j)).nonzero()[0]
-                    if moving.size:
-                        self._update_holds(jn, moving, streams)
+                    moving = on_road[sel]
+                    if _any(moving):
+                        self._update_holds(sel[moving], tuple(t[moving] for t in times))
             hold = c[CHOLD]
             uncommitted = c[CCOMMIT] == 0.0
             if _any(uncommitted):  # the stop line is a standing leader (front stops at the line)
