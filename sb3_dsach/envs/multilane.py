@@ -210,7 +210,9 @@ class MultiLaneEnv(AbstractEnv):
         """Observation and info of the current state (no state change)."""
         x, y, phi, u, v, w = self.state
         g = self.geometry
-        xs, ys, hs, vs, ls, ws = self.traffic.vehicles((x - self._radius, x + self._radius))
+        xs, ys, hs, vs, ls, ws, direction, pending = self.traffic.vehicles(
+            (x - self._radius, x + self._radius), kinds_for_ego_x=x
+        )
         x_e, y_e, h_rel = to_ego_frame(xs - x, ys - y, hs, phi)
         crashed = False
         if x_e.size:
@@ -234,7 +236,8 @@ class MultiLaneEnv(AbstractEnv):
         d_left, d_right = g.boundary_distances(y)
         out_of_area = d_left < 0.0 or d_right < 0.0
         arrived = (not crashed) and (not out_of_area) and x >= g.x_end
-        lane_offset, same_direction, pending = self._relations(xs, ys, x, y)
+        lane_offset = self._lane_offsets(ys, y)
+        same_direction = direction > 0.0
         priority = slot_priority(
             xs - x, lane_offset, same_direction, pending, self._cw["d_front"], self._obs_behind
         )
@@ -295,17 +298,11 @@ class MultiLaneEnv(AbstractEnv):
         }
         return obs, info
 
-    def _relations(
-        self, xs: np.ndarray, ys: np.ndarray, x: float, y: float
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per vehicle at world (xs, ys) (as returned by ``traffic.vehicles``): its lane relative
-        to the ego's (99 outside the ego's direction), whether it is a main-road vehicle of the
-        ego's direction, and whether it is a crossing vehicle still to cross ahead of the ego."""
+    def _lane_offsets(self, ys: np.ndarray, y: float) -> np.ndarray:
+        """Lane of vehicles at world ``ys`` relative to the ego's lane (99 outside the ego's direction)."""
         g = self.geometry
-        direction, pending = self.traffic.vehicle_kinds((x - self._radius, x + self._radius), x)
         in_lanes = (ys >= -g.half_width) & (ys <= 0.0)
-        lane_offset = np.where(in_lanes, np.floor(-ys / g.lane_width) - g.ego_lane_of(y), 99.0)
-        return lane_offset, direction > 0.0, pending
+        return np.where(in_lanes, np.floor(-ys / g.lane_width) - g.ego_lane_of(y), 99.0)
 
     # ------------------------------------------------------------------ reference candidates
     def _candidate_lanes(self) -> dict[str, int | None]:

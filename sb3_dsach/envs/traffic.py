@@ -606,25 +606,25 @@ class Traffic:
                     v_lead = v0
 
     def _stream_entries(
-        self, ego: tuple[float, float, float, float, float]
+        self, ego: tuple[float, float, float, float, float], x_range: tuple[float, float]
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Main-road streams as (lane, x, length, v, v_max, dir) entries, one per occupied lane.
+        """Main-road streams within ``x_range`` as (lane, x, length, v, v_max, dir) entries, one per occupied lane.
 
         A vehicle changing lane is an entry of both lanes; the ego is an entry of every lane
         its footprint overlaps (if it is in its lanes), with ``v_max`` its reference speed.
         """
         m = self.main
-        lane_now = self._lane_now()
-        ch = (lane_now != self.lane).nonzero()[0]
-        lanes = [lane_now, self.lane[ch]]
-        cols = [np.arange(self.n_main), ch]
-        idx = np.concatenate(cols)
-        e_lane = np.concatenate(lanes)
+        near = ((m[X] > x_range[0]) & (m[X] < x_range[1])).nonzero()[0]
+        lane_now = self._lane_now()[near]
+        lane_t = self.lane[near]
+        ch = (lane_now != lane_t).nonzero()[0]
+        idx = np.concatenate([near, near[ch]])
+        e_lane = np.concatenate([lane_now, lane_t[ch]])
         e_x, e_len, e_v, e_dir = m[X, idx], m[LEN, idx], m[V, idx], m[DIR, idx]
         e_vmax = np.maximum(m[VDES, idx], e_v)
         g = self.geometry
         ex, ey, ev, elen, evdes = ego
-        if -g.half_width <= ey <= 0.0:
+        if -g.half_width <= ey <= 0.0 and x_range[0] < ex < x_range[1]:
             w, hw = g.lane_width, self.ego_half_width
             k_lo = max(int(math.floor(-(ey + hw) / w)), 0)
             k_hi = min(int(math.floor(-(ey - hw) / w)), g.lanes - 1)
@@ -742,13 +742,11 @@ class Traffic:
             near &= ~self._cross_lead_ok | ~uncommitted[lead]
             on_road = (~uncommitted) & (s - 0.5 * length < self._j_exit[cj, self.cross_lane])
             if _any(near) or _any(on_road):
-                all_streams = self._stream_entries(ego)
                 for j in np.unique(cj[near | on_road]):
                     jn = self.geometry.junctions[j]
                     sel = ((near | on_road) & (cj == j)).nonzero()[0]
                     # only main-road vehicles near the junction can matter
-                    close = np.abs(all_streams[1] - jn.x) < STREAM_RANGE
-                    streams = tuple(a[close] for a in all_streams)
+                    streams = self._stream_entries(ego, (jn.x - STREAM_RANGE, jn.x + STREAM_RANGE))
                     if not streams[0].size:
                         c[CCOMMIT, sel[near[sel]]] = 1.0
                         c[CHOLD, sel] = np.inf
@@ -937,10 +935,16 @@ class Traffic:
         self._ego_in_lanes = -self.geometry.half_width <= y <= 0.0
 
     # ------------------------------------------------------------------ views
-    def vehicles(self, mask_x: tuple[float, float] | None = None) -> tuple[np.ndarray, ...]:
+    def vehicles(
+        self, mask_x: tuple[float, float] | None = None, kinds_for_ego_x: float | None = None
+    ) -> tuple[np.ndarray, ...]:
         """(x, y, heading, speed, length, width) of all traffic (optionally with x in a range).
 
         Main-road vehicles come first (``n_main`` of them without a mask), then crossing ones.
+        With ``kinds_for_ego_x`` (the ego's x) two more arrays follow: ``direction`` (+1 / -1
+        for main-road vehicles of the ego's direction / oncoming, 0 for crossing vehicles) and
+        ``pending`` (a crossing vehicle that has not cleared the main road yet, at a junction
+        whose conflict area is not behind the ego).
         """
         m = self.main
         if mask_x is not None:
@@ -952,40 +956,27 @@ class Traffic:
         v_along = mm[V] * mm[DIR]
         out[2] = np.arctan2(mm[VY], v_along)
         out[3] = np.hypot(mm[V], mm[VY])
+        kinds = kinds_for_ego_x is not None
+        direction, pending = mm[DIR], np.zeros(mm.shape[1], dtype=bool)
         c = self.cross
         if c.shape[1]:
             cx = c[CBX] + c[CS] * c[CDX]
+            cj, cl = self.cross_j, self.cross_lane
             if mask_x is not None:
                 csel = (cx > mask_x[0]) & (cx < mask_x[1])
-                if not _any(csel):
-                    return tuple(out)
-                c = c[:, csel]
-                cx = cx[csel]
-            cv = c[_CROSS_VIEW_ROWS]
-            cv[0] = cx
-            cv[1] = c[CBY] + c[CS] * c[CDY]
-            out = np.concatenate([out, cv], axis=1)
+                if _any(csel):
+                    c, cx, cj, cl = c[:, csel], cx[csel], cj[csel], cl[csel]
+                else:
+                    c = None
+            if c is not None:
+                cv = c[_CROSS_VIEW_ROWS]
+                cv[0] = cx
+                cv[1] = c[CBY] + c[CS] * c[CDY]
+                out = np.concatenate([out, cv], axis=1)
+                if kinds:
+                    left = (c[CS] - 0.5 * c[CLEN] < self._j_exit[cj, cl]) & (self._j_box[cj, 1] > kinds_for_ego_x)
+                    direction = np.concatenate([direction, np.zeros(cj.size)])
+                    pending = np.concatenate([pending, left])
+        if kinds:
+            return (*out, direction, pending)
         return tuple(out)
-
-    def vehicle_kinds(self, mask_x: tuple[float, float] | None, ego_x: float) -> tuple[np.ndarray, np.ndarray]:
-        """(direction, pending) of the vehicles :meth:`vehicles` returns for the same mask.
-
-        ``direction``: +1 / -1 for main-road vehicles (ego's direction / oncoming), 0 for
-        crossing vehicles; ``pending``: a crossing vehicle that has not cleared the main road
-        yet at a junction whose conflict area is not behind the ego.
-        """
-        m = self.main
-        direction = m[DIR] if mask_x is None else m[DIR, (m[X] > mask_x[0]) & (m[X] < mask_x[1])]
-        c = self.cross
-        if not c.shape[1]:
-            return direction, np.zeros(direction.size, dtype=bool)
-        cross_sel = np.ones(c.shape[1], dtype=bool)
-        if mask_x is not None:
-            cx = c[CBX] + c[CS] * c[CDX]
-            cross_sel = (cx > mask_x[0]) & (cx < mask_x[1])
-        cj, cl = self.cross_j[cross_sel], self.cross_lane[cross_sel]
-        c = c[:, cross_sel]
-        pending = (c[CS] - 0.5 * c[CLEN] < self._j_exit[cj, cl]) & (self._j_box[cj, 1] > ego_x)
-        n_main = direction.size
-        direction = np.concatenate([direction, np.zeros(cj.size)])
-        return direction, np.concatenate([np.zeros(n_main, dtype=bool), pending])
