@@ -58,10 +58,10 @@ def test_registration_and_spaces():
 
 
 def test_gymnasium_and_sb3_checkers():
+    import warnings
+
     from gymnasium.utils.env_checker import check_env as gym_check
     from stable_baselines3.common.env_checker import check_env as sb3_check
-
-    import warnings
 
     env = gym.make("multilane-v0")
     with warnings.catch_warnings(record=True) as caught:
