@@ -146,6 +146,18 @@ def test_costs_of_a_car_five_metres_ahead(env):
     assert info["cost_terms"]["c_front"] == pytest.approx(5.0 * (1 - math.tanh(5.2 / (1.0 * 0.5))))
 
 
+def test_rear_cost_from_a_closing_follower(env):
+    # a follower 20 m behind (bumper gap 15.2 m) closing at 10 m/s: TTC 1.52 s
+    _, info = env.place_scene(
+        ego={"x": 100.0, "y": LANE1_Y, "u": 0.0}, vehicles=[{"x": 80.0, "lane": 1, "speed": 10.0}]
+    )
+    assert info["cost_terms"]["c_rear"] == pytest.approx(5.0 * (1 - math.tanh(1.52 / 2.0)))
+    # a follower slower than the ego, an oncoming vehicle behind, a follower in the next lane: 0
+    for veh in ({"x": 80.0, "lane": 1, "speed": 8.0}, {"x": 80.0, "lane": 4, "speed": 10.0}, {"x": 80.0, "lane": 0, "speed": 15.0}):
+        _, info = env.place_scene(ego={"x": 100.0, "y": LANE1_Y, "u": 9.0}, vehicles=[veh])
+        assert info["cost_terms"]["c_rear"] == 0.0, veh
+
+
 def test_boundary_cost_is_small_in_every_lane_centre(env):
     for lane in range(3):
         _, info = env.place_scene(ego={"x": 100.0, "y": -(lane + 0.5) * W, "u": 10.0})

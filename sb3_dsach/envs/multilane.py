@@ -243,8 +243,10 @@ class MultiLaneEnv(AbstractEnv):
         )
         o_sur = surrounding_block(x_e, y_e, h_rel, vs, ls, ws, self._perception, priority=priority)
         side = same_direction & (np.abs(lane_offset) == 1)
+        rear = same_direction & (lane_offset == 0)
         cterms = cost_terms(
-            x_e, y_e, ls, ws, self._ego_length, self._ego_width, u, d_left, d_right, self._cw, side=side
+            x_e, y_e, ls, ws, self._ego_length, self._ego_width, u, d_left, d_right, self._cw,
+            side=side, rear=rear, v_along=vs * np.cos(h_rel),
         )
         front_gap = cterms.pop("front_gap")
         cterms["collision"] = self._cw["collision_penalty"] if crashed else 0.0
@@ -252,6 +254,7 @@ class MultiLaneEnv(AbstractEnv):
         cost = (
             cterms["c_front"]
             + cterms["c_space"]
+            + cterms["c_rear"]
             + cterms["c_b"]
             + cterms["collision"]
             + cterms["out_of_area"]

@@ -7,22 +7,25 @@ Reward (per step, ``h`` = Huber loss with delta 1, errors at preview 0)::
     r_comf = -rho_r h(r) - rho_acc (Delta a_x)^2 - rho_delta (Delta delta)^2
     r_live = 12
 
-Cost (per step, >= 0): positions of the other vehicles in the ego frame, bumper gaps
-``gap_x = max(|x| - (L_ego + L) / 2, 0)``, ``gap_y = max(|y| - (W_ego + W) / 2, 0)``; the
-worst vehicle of each term::
+Cost (per step, >= 0): positions of the other vehicles in the ego frame, bumper gap
+``gap_x = max(|x| - (L_ego + L) / 2, 0)``; the worst vehicle of each term::
 
     c_front = rho_ft (1 - tanh(gap_x / (max(v_x, v_eps) dt_ft)))   0 <= x <= d_front, |y| <= d_side
     c_space = rho_fs (1 - tanh(x / d_st))                           same front area
             + rho_ss (1 - tanh(|y| / d_ss))                         A_side (below)
+    c_rear  = rho_rt (1 - tanh(TTC / t_rt))                         nearest closing follower in the lane, within d_rear
     c_b     = rho_b  (1 - tanh(g_b / d_b))
 
-``c_front`` measures the bumper gap (a time headway that still bites at low speed), the
-``c_space`` terms the paper's centre coordinates ``x_sur``, ``y_sur``. ``A_side``: same-direction vehicles in the lanes next to the ego's whose longitudinal gap
-is below ``d_side_window`` (|x| < (L_ego + L) / 2 + d_side_window); ``|y|`` is their
-lateral centre distance (the paper's ``y_sur``). ``g_b = max(min(d_left, d_right) -
-W_ego / 2, 0)`` is the clearance between the ego's body and the nearer road edge (the
-centre line or the right edge): a centred ego in any lane pays ``c_b`` < 0.01 with
-``d_b`` = 0.3 m (docs/environment.md, "Costs").
+- ``c_front`` measures the bumper gap (a time headway that still bites at low speed), the
+  ``c_space`` terms the paper's centre coordinates ``x_sur``, ``y_sur``.
+- ``A_side``: same-direction vehicles in the lanes next to the ego's whose longitudinal
+  gap is below ``d_side_window`` (|x| < (L_ego + L) / 2 + d_side_window).
+- ``TTC`` = bumper gap / closing speed of a same-direction follower in the ego's lane.
+  ``c_rear`` is not in the paper: it makes a standstill or a needless hard stop on a busy
+  road cost what it risks.
+- ``g_b = max(min(d_left, d_right) - W_ego / 2, 0)`` is the clearance between the ego's
+  body and the nearer road edge (the centre line or the right edge): a centred ego in any
+  lane pays ``c_b`` < 0.01 with ``d_b`` = 0.3 m (docs/environment.md, "Cost").
 
 plus ``collision`` (100) and ``out_of_area`` (400) penalties.
 """
@@ -86,16 +89,20 @@ def cost_terms(
     d_right: float,
     weights: Mapping[str, float],
     side: np.ndarray | None = None,
+    rear: np.ndarray | None = None,
+    v_along: np.ndarray | None = None,
 ) -> dict[str, float]:
     """Safety cost terms (without the collision / out-of-area penalties).
 
     ``side`` marks the vehicles that may belong to ``A_side`` (same direction, adjacent
-    lane); None: every vehicle may.
+    lane); None: every vehicle may. ``rear`` marks the same-direction vehicles in the
+    ego's lane behind it, whose speeds along the ego's heading are ``v_along``; None: no
+    ``c_rear``.
 
     Returns ``c_front``, ``c_space_front``, ``c_space_side``, ``c_space`` (their sum),
-    ``c_b`` and ``front_gap`` (smallest front bumper gap in the front area, inf if none).
+    ``c_rear``, ``c_b`` and ``front_gap`` (smallest front bumper gap in the front area, inf if none).
     """
-    c_front = c_space_front = c_space_side = 0.0
+    c_front = c_space_front = c_space_side = c_rear = 0.0
     front_gap = math.inf
     if x_e.size:
         half_l = 0.5 * (ego_length + length)
@@ -113,6 +120,14 @@ def cost_terms(
         if _any(alongside):
             y_min = float(np.abs(y_e[alongside]).min())
             c_space_side = weights["rho_ss"] * (1.0 - math.tanh(y_min / weights["d_ss"]))
+        if rear is not None and v_along is not None:
+            behind = rear & (x_e < 0.0) & (x_e >= -weights["d_rear"])
+            if _any(behind):
+                closing = v_along[behind] - v_x
+                approaching = closing > 0.0
+                if _any(approaching):
+                    ttc = gap_x[behind][approaching] / closing[approaching]
+                    c_rear = weights["rho_rt"] * (1.0 - math.tanh(float(ttc.min()) / weights["t_rt"]))
     g_b = max(min(d_left, d_right) - 0.5 * ego_width, 0.0)
     c_b = weights["rho_b"] * (1.0 - math.tanh(g_b / weights["d_b"]))
     return {
@@ -120,6 +135,7 @@ def cost_terms(
         "c_space_front": c_space_front,
         "c_space_side": c_space_side,
         "c_space": c_space_front + c_space_side,
+        "c_rear": c_rear,
         "c_b": c_b,
         "front_gap": front_gap,
     }
