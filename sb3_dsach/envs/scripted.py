@@ -11,47 +11,58 @@ plugs into :func:`sb3_dsach.evaluation.evaluate_policy_scenarios` like a model::
     obs, info = env.reset(seed=0)
     obs, reward, terminated, truncated, info = env.step(driver(obs))
 
-What it reads (all from ``env.unwrapped``, each call, no state change):
+What it reads (all from ``env.unwrapped``, at every call; it changes nothing):
 
 - the ego: ``state`` (x, y, phi, u, v, w), the actuator states ``a_x`` and ``delta``,
-  ``v_ref``, ``ref_lane`` (only with ``follow_reference=True``), ``steps`` (a new
-  episode starts at 0), ``config["ego_length"]`` / ``["ego_width"]``;
-- the road: ``geometry`` (lane width, lane count, ``junctions`` with ``box_lo`` /
-  ``box_hi``, ``lane_conflict_lo`` / ``lane_conflict_hi``, ``theta`` and the crossing
-  lane geometry ``cross_y0`` / ``cross_sigma``);
-- the traffic: ``traffic.vehicles()`` (world footprints and speeds of all vehicles, for
-  the in-lane leader) and the crossing arrays ``traffic.cross`` (rows CS, CV, CVDES,
-  CLEN, CWID, CCOMMIT), ``traffic.cross_j``, ``traffic.cross_lane`` (junction yielding),
-  ``traffic.main`` (rows X, Y, LEN, WID) and ``traffic.lane`` (lane-change check).
+  ``v_ref``, ``steps`` and ``time`` (a new episode starts at step 0), ``traffic`` (its
+  identity, to notice a reset), ``ref_lane`` (only with ``follow_reference=True``),
+  ``config["ego_length"]`` and ``config["ego_width"]``;
+- the road, ``geometry``: ``lane_width``, ``lanes``, ``lane_centre()``,
+  ``ego_lane_of()``, and per junction ``x``, ``box_lo`` / ``box_hi``,
+  ``lane_conflict_lo`` / ``lane_conflict_hi``, ``sin`` / ``cos`` of the crossing angle;
+- main-road traffic, ``traffic.main`` rows X, Y, V, LEN, WID, DIR (leaders in the
+  ego's lane band, a slow vehicle just beyond the conflict area);
+- crossing traffic, ``traffic.cross`` rows CS, CV, CVDES, CLEN, CWID, CBX, CBY, CDX,
+  CDY (position on its line), CCOMMIT (committed), CHOLD (where a committed vehicle
+  waits), and ``traffic.cross_j`` (its junction).
 
-The rules, in order (the smallest desired acceleration wins; it is then reached with
-the increment action, ``Delta a_x`` <= 0.25 m/s^2 per step):
+The rules (the smallest desired acceleration wins; it is reached with the increment
+action, ``Delta a_x`` <= 0.25 m/s^2 per step, clipped to [-1, 1]):
 
-1. *Free road*: IDM free term towards ``min(v_ref, v_limit)``, with ``a_max`` = 0.8
-   (the actuator's upper limit).
-2. *Leader*: the nearest vehicle ahead (main-road or crossing) whose footprint
-   overlaps the ego's lane band or its own corridor. IDM interaction term with time
-   gap ``time_gap`` and standstill gap ``standstill``, plus a kinematic check: the
+1. *Free road*: the IDM free term ``a_max (1 - (u / v0)^4)`` with ``a_max`` = 0.8 m/s^2
+   (the actuator's upper limit) and ``v0 = min(v_ref, junction cap)``.
+2. *Leader*: the nearest vehicle ahead in the ego's way: ego-direction main-road
+   vehicles whose footprint overlaps the ego's *band* (its lane's y interval joined with
+   its own footprint + 0.3 m), and committed crossing vehicles that are (or within
+   ``1 + time_margin`` s will be) on the ego's *path* (its body's y interval, now and
+   centred in its lane, + ``path_margin``) when the ego gets there, as standing
+   obstacles. IDM interaction with time gap ``time_gap``, standstill gap ``standstill``
+   and comfortable deceleration ``comfort_braking``; plus a braking-distance check: the
    deceleration that stops the ego ``min_gap`` behind a leader that itself brakes at
-   ``leader_braking``; if that exceeds ``planning_braking`` the driver brakes at once.
-3. *Junction approach*: before each junction's conflict area the desired speed is
-   capped to ``sqrt(v_junction^2 + 2 b d)`` (``b`` = ``approach_braking``, ``d`` the
-   distance of the front bumper to ``box_lo``), so that the ego can always stop before
-   the area and crossing vehicles see it coming.
-4. *Yielding*: for each crossing vehicle that is committed (``CCOMMIT``) or moving
-   and not yet past the ego's lane band, the interval it occupies the band is
-   predicted (fast acceleration for its arrival, slow one for its departure) and
-   compared with the interval the ego occupies its lane's conflict interval
-   ``[lane_conflict_lo, lane_conflict_hi]`` (+ ``time_margin`` each side). On overlap,
-   and where the ego can still stop (at ``max_braking``) with its front
-   ``stop_margin`` before ``lane_conflict_lo``, the stop line becomes a standing
-   leader. The ego also holds before the area when the leader beyond it is slow and
-   leaves no room to clear the area.
-5. *Lateral*: keep the centre of the lane held (the lane at the start; the reference
-   lane with ``follow_reference=True`` when it is clear): a heading target
-   ``-atan(e_y / (tau_y max(u, 3)))``, a yaw-rate target from the heading error, the
-   steady-state steering angle of that yaw rate plus yaw-rate feedback, reached with the
-   steering increment (<= 0.0065 rad per step).
+   ``leader_braking``; beyond ``planning_braking`` the driver brakes that hard at once.
+3. *Junction approach*: before a conflict area the speed is capped to
+   ``sqrt(v_junction^2 + 2 approach_braking d)`` (``d``: front bumper to the lane's
+   ``lane_conflict_lo``), so the ego arrives at a moderate speed and can stop.
+4. *Yielding*: for every committed crossing vehicle not yet past the ego's path (and
+   not waiting, ``CHOLD``, before it) the driver predicts when it enters and leaves the
+   path (entering at 3 m/s^2, leaving at 1 m/s^2, up to its desired speed; never, if it
+   will wait on the path) and the x range it covers there, and when the ego would
+   enter and leave that x range (at 0.8 and 0.4 m/s^2 up to v_ref). If the two
+   intervals overlap (widened by ``time_margin``), or a slow (< 3 m/s) vehicle of the
+   ego's lane stands in the area or within an ego length beyond it, and the ego can still stop
+   (at ``max_braking``, actuator ramp included) with its front ``stop_margin`` before
+   ``lane_conflict_lo``, that stop position becomes a standing leader (constant
+   deceleration ``u^2 / 2d`` once above 0.4 m/s^2). Closer than that it goes on.
+5. *Lateral*: keep the centre of the held lane (the lane at the start; with
+   ``follow_reference=True`` the reference lane once it is clear): heading target
+   ``-atan(e_y / (tau_y max(u, 3)))`` (at most 0.1 rad), yaw-rate target
+   ``(phi_target - phi) / tau_phi``, steering = kinematic angle of that yaw rate
+   (wheelbase / u) + ``k_w`` (yaw-rate target - yaw rate), reached with the steering
+   increment (<= 0.0065 rad per step).
+
+``driver.last`` holds the latest decision (``reason``: "free", "follow" or "yield jK";
+the leader gap and speed, the speed cap, the stop distance, the conflicting crossing
+vehicle) for plots and debugging.
 """
 
 from __future__ import annotations
@@ -142,6 +153,7 @@ class IDMDriver:
     :param approach_braking: deceleration of the approach speed profile [m/s^2].
     :param time_margin: time margin around the ego's passage of a crossing lane band [s].
     :param stop_margin: distance of the ego's front to ``lane_conflict_lo`` when it yields [m].
+    :param path_margin: lateral margin around the ego's body for crossing vehicles [m].
     :param lookahead: distance ahead in which leaders are searched [m].
     :param tau_y: lateral convergence time constant [s].
     :param tau_phi: heading convergence time constant [s].
@@ -164,6 +176,7 @@ class IDMDriver:
         approach_braking: float = 0.6,
         time_margin: float = 1.0,
         stop_margin: float = 2.0,
+        path_margin: float = 0.5,
         lookahead: float = 120.0,
         tau_y: float = 1.5,
         tau_phi: float = 0.6,
@@ -183,6 +196,7 @@ class IDMDriver:
         self.approach_braking = float(approach_braking)
         self.time_margin = float(time_margin)
         self.stop_margin = float(stop_margin)
+        self.path_margin = float(path_margin)
         self.lookahead = float(lookahead)
         self.tau_y = float(tau_y)
         self.tau_phi = float(tau_phi)
@@ -238,6 +252,18 @@ class IDMDriver:
         y = e.state[1]
         return min(yc - 0.5 * w, y - hw), max(yc + 0.5 * w, y + hw)
 
+    def _path(self, lane: int) -> tuple[float, float]:
+        """World y interval the ego's body sweeps (now and centred in ``lane``) + ``path_margin``.
+
+        Narrower than the lane band: a crossing vehicle that waits with its bumper at the
+        edge of the ego's lane (``CHOLD``) is not on the ego's path.
+        """
+        e = self._u
+        yc = e.geometry.lane_centre(lane)
+        hw = 0.5 * float(e.config["ego_width"]) + self.path_margin
+        y = e.state[1]
+        return min(yc, y) - hw, max(yc, y) + hw
+
     def _crossing_times(self, ji: int, lane: int) -> dict[str, np.ndarray]:
         """Per crossing vehicle of junction ``ji`` that still matters to the ego's band.
 
@@ -254,7 +280,7 @@ class IDMDriver:
         c = tr.cross[:, cols]
         s, v = c[CS], c[CV]
         v_max = np.maximum(np.maximum(c[CVDES], 1.0), v)
-        y_lo, y_hi = self._band(lane)
+        y_lo, y_hi = self._path(lane)
         # the vehicle's own line (its lateral offset included): y = CBY + s CDY, x = CBX + s CDX
         ext_y = 0.5 * c[CLEN] * jn.sin + 0.5 * c[CWID] * abs(jn.cos)
         s_a = (y_lo - ext_y - c[CBY]) / c[CDY]
@@ -407,7 +433,7 @@ class IDMDriver:
                     float(t_in[k]),
                     float(t_out[k]),
                 )
-            if conflict or self._exit_blocked(lane, hi):
+            if conflict or self._exit_blocked(lane, lo, hi):
                 ramp = max(e.a_x + self.max_braking, 0.0) / (10.0 * DELTA_AX_MAX) * 0.5
                 if u * u / (2.0 * self.max_braking) + u * ramp <= d_stop + 0.5:
                     if stop is None or d_stop < stop:
@@ -432,7 +458,7 @@ class IDMDriver:
         }
         return min(max(acc, AX_MIN), AX_MAX)
 
-    def _exit_blocked(self, lane: int, hi: float) -> bool:
+    def _exit_blocked(self, lane: int, lo: float, hi: float) -> bool:
         """Is the ego's lane beyond the conflict interval too full to clear the area (a slow leader there)?"""
         e = self._u
         m = e.traffic.main
@@ -442,11 +468,11 @@ class IDMDriver:
         lo_y, hi_y = self._band(lane)
         in_band = (m[Y] + 0.5 * m[WID] > lo_y) & (m[Y] - 0.5 * m[WID] < hi_y)
         rear = m[X] - 0.5 * m[LEN]
-        ahead = in_band & (m[X] > e.state[0]) & (rear < hi + ego_len + 2.0)
+        ahead = in_band & (m[DIR] > 0) & (rear > lo) & (rear < hi + ego_len + 2.0)
         if not ahead.any():
             return False
-        # a vehicle of the ego's lane whose rear is within an ego length of the area's exit
-        # and slow: the ego would stop inside the area behind it
+        # a slow vehicle of the ego's lane in the area or less than an ego length beyond it:
+        # the ego would stop inside the area behind it
         return bool((m[V, ahead] < 3.0).any())
 
     # ------------------------------------------------------------------ lateral
