@@ -60,6 +60,19 @@ def test_make_scripted_driver_names_a_bad_name():
         make_scripted_driver("idn", env)
 
 
+def test_unbound_driver_pickles_and_binds():
+    import pickle
+
+    env = gym.make("multilane-v0")
+    driver = make_scripted_driver("idm", env, time_gap=3.0)
+    copy = pickle.loads(pickle.dumps(driver))
+    assert copy.env is None and copy.time_gap == 3.0
+    with pytest.raises(RuntimeError, match="not bound"):
+        copy(None)
+    env.reset(seed=1)
+    assert copy.bind(env)(None).shape == (2,)
+
+
 def test_travel_time_and_idm_law():
     assert travel_time(0.0, 5.0, 1.0, 10.0) == 0.0
     assert travel_time(10.0, 0.0, 0.0, 10.0) == math.inf

@@ -141,6 +141,8 @@ class IDMDriver:
     """IDM car follower with junction yielding and lane keeping, reading ``env.unwrapped``.
 
     :param env: a ``multilane-v0`` env (wrapped or not); its state is read at every call.
+        ``None``: unbound, call :meth:`bind` before the first action (a pickled driver is
+        unbound too, so that process-pool workers bind it to their own env).
     :param time_gap: IDM desired time gap T [s].
     :param standstill: IDM standstill bumper gap s0 [m].
     :param comfort_braking: IDM comfortable deceleration b [m/s^2].
@@ -164,7 +166,7 @@ class IDMDriver:
 
     def __init__(
         self,
-        env: Any,
+        env: Any = None,
         time_gap: float = 2.5,
         standstill: float = 10.0,
         comfort_braking: float = 1.0,
@@ -206,6 +208,17 @@ class IDMDriver:
         self.reset()
 
     # ------------------------------------------------------------------ episode state
+    def bind(self, env: Any) -> IDMDriver:
+        """Drive ``env`` from now on (returns the driver)."""
+        self.env = env
+        self.reset()
+        return self
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state["env"] = None  # envs do not pickle; the receiver binds its own
+        return state
+
     def reset(self) -> None:
         """Forget the held lane (called automatically when a new episode starts)."""
         self._lane: int | None = None
@@ -222,6 +235,8 @@ class IDMDriver:
         return self._lane
 
     def _sync_episode(self) -> None:
+        if self.env is None:
+            raise RuntimeError("the driver is not bound to an env: pass env= or call bind(env)")
         e = self._u
         if e.traffic is None:
             raise RuntimeError("reset the env before asking the driver for an action")
@@ -513,8 +528,9 @@ class IDMDriver:
 SCRIPTED_DRIVERS: dict[str, type] = {"idm": IDMDriver}
 
 
-def make_scripted_driver(name: str, env: Any, **kwargs: Any) -> IDMDriver:
-    """The scripted driver ``name`` (a key of :data:`SCRIPTED_DRIVERS`) bound to ``env``."""
+def make_scripted_driver(name: str, env: Any = None, **kwargs: Any) -> IDMDriver:
+    """The scripted driver ``name`` (a key of :data:`SCRIPTED_DRIVERS`) bound to ``env``
+    (``None``: unbound, see :meth:`IDMDriver.bind`); ``kwargs`` are its parameters."""
     if name not in SCRIPTED_DRIVERS:
         raise ValueError(f"unknown scripted driver {name!r}; known: {sorted(SCRIPTED_DRIVERS)}")
     return SCRIPTED_DRIVERS[name](env, **kwargs)
