@@ -124,13 +124,15 @@ def idm_desired_acceleration(
     b_comf: float,
     time_gap: float,
     standstill: float,
+    exponent: float = 4.0,
 ) -> float:
-    """IDM: ``a_max (1 - (v / v0)^4 - (s* / s)^2)``, ``s* = s0 + v T + v (v - v_lead) / (2 sqrt(a b))``.
+    """IDM: ``a_max (1 - (v / v0)^delta - (s* / s)^2)``, ``s* = s0 + v T + v (v - v_lead) / (2 sqrt(a b))``.
 
-    ``gap`` is the bumper-to-bumper distance to the leader (``None``: free road).
+    ``gap`` is the bumper-to-bumper distance to the leader (``None``: free road);
+    ``exponent`` is IDM's delta (4 in the original model).
     """
     r = v / max(v0, 0.1)
-    acc = a_max * (1.0 - r**4)
+    acc = a_max * (1.0 - r**exponent)
     if gap is not None:
         s_star = standstill + max(0.0, v * time_gap + v * (v - v_lead) / (2.0 * math.sqrt(a_max * b_comf)))
         acc -= a_max * (s_star / max(gap, 0.1)) ** 2
@@ -146,6 +148,7 @@ class IDMDriver:
     :param time_gap: IDM desired time gap T [s].
     :param standstill: IDM standstill bumper gap s0 [m].
     :param comfort_braking: IDM comfortable deceleration b [m/s^2].
+    :param free_exponent: IDM's delta, how sharply the free term fades near the desired speed.
     :param planning_braking: deceleration the kinematic leader check plans with [m/s^2].
     :param max_braking: deceleration up to which a stop before the conflict area counts as
         feasible [m/s^2] (the actuator's limit is 1.5).
@@ -170,6 +173,7 @@ class IDMDriver:
         time_gap: float = 2.5,
         standstill: float = 10.0,
         comfort_braking: float = 1.0,
+        free_exponent: float = 4.0,
         planning_braking: float = 1.2,
         max_braking: float = 1.4,
         leader_braking: float = 3.0,
@@ -190,6 +194,7 @@ class IDMDriver:
         self.time_gap = float(time_gap)
         self.standstill = float(standstill)
         self.comfort_braking = float(comfort_braking)
+        self.free_exponent = float(free_exponent)
         self.planning_braking = float(planning_braking)
         self.max_braking = float(max_braking)
         self.leader_braking = float(leader_braking)
@@ -388,7 +393,15 @@ class IDMDriver:
 
     def _follow(self, u: float, v0: float, gap: float | None, v_lead: float) -> float:
         acc = idm_desired_acceleration(
-            u, v0, gap, v_lead, AX_MAX, self.comfort_braking, self.time_gap, self.standstill
+            u,
+            v0,
+            gap,
+            v_lead,
+            AX_MAX,
+            self.comfort_braking,
+            self.time_gap,
+            self.standstill,
+            self.free_exponent,
         )
         if gap is not None:
             # the ego must stop min_gap behind a leader braking at leader_braking
@@ -455,7 +468,7 @@ class IDMDriver:
                         stop, reason = d_stop, f"yield j{ji}"
         gap, v_lead = self._leader(lane, crossing)
         acc = self._follow(u, v0, gap, v_lead)
-        if gap is not None and acc < AX_MAX * (1.0 - (u / max(v0, 0.1)) ** 4) - 1e-9:
+        if gap is not None and acc < AX_MAX * (1.0 - (u / max(v0, 0.1)) ** self.free_exponent) - 1e-9:
             reason = "follow" if reason == "free" else reason
         if stop is not None:
             a_stop = self._stop_acceleration(u, v0, stop)
