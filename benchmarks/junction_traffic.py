@@ -29,7 +29,7 @@ import numpy as np
 import sb3_dsach  # noqa: F401  (registers multilane-v0)
 from sb3_dsach.envs.rewards import rectangles_overlap
 from sb3_dsach.envs.traffic import CLEN, CS, CV, CWID
-from sb3_dsach.evaluation import evaluation_config, held_out_seeds
+from sb3_dsach.evaluation import HELD_OUT_SEED_BASE, VALIDATION_SEED_BASE, evaluation_config, held_out_seeds
 
 
 def crossing_main_overlaps(env) -> int:
@@ -116,12 +116,15 @@ def main() -> None:
     parser.add_argument("--routes", type=int, default=0, help="12 km long routes (0: skip)")
     parser.add_argument("--driver", default="idm", help="'idm' (scripted) or 'constant'")
     parser.add_argument("--ahead", type=float, default=30.0, help="[m] path window in front of the ego")
+    parser.add_argument("--seed-base", type=int, default=HELD_OUT_SEED_BASE, help="first scenario seed "
+                        f"(held-out {HELD_OUT_SEED_BASE}; validation {VALIDATION_SEED_BASE})")
     parser.add_argument("--out", default=None, help="write the results as JSON here")
     args = parser.parse_args()
-    result = {"short": run(evaluation_config(), held_out_seeds(args.episodes), args.driver, args.ahead)}
+    seeds = held_out_seeds(args.episodes, base=args.seed_base)
+    result = {"short": run(evaluation_config(), seeds, args.driver, args.ahead)}
     print(json.dumps(result["short"], indent=1))
     if args.routes:
-        seeds = held_out_seeds(args.routes, base=500_000)
+        seeds = held_out_seeds(args.routes, base=args.seed_base)  # as `evaluate --long-route`
         result["long"] = run(evaluation_config(long_route=True), seeds, args.driver, args.ahead)
         print(json.dumps(result["long"], indent=1))
     if args.out:

@@ -28,7 +28,7 @@ import numpy as np
 
 import sb3_dsach  # noqa: F401  (registers multilane-v0)
 from sb3_dsach.envs.scripted import make_scripted_driver
-from sb3_dsach.evaluation import evaluation_config, held_out_seeds
+from sb3_dsach.evaluation import HELD_OUT_SEED_BASE, VALIDATION_SEED_BASE, evaluation_config, held_out_seeds
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -43,7 +43,7 @@ def _parse_set(items: list[str]) -> dict[str, float | bool]:
     return out
 
 
-def run(name: str, episodes: int, driver_kwargs: dict, overrides: dict) -> dict:
+def run(name: str, episodes: int, driver_kwargs: dict, overrides: dict, seed_base: int = HELD_OUT_SEED_BASE) -> dict:
     """All episodes; returns the summary dict (also the JSON payload)."""
     config = evaluation_config(overrides=overrides)
     env = gym.make("multilane-v0", config=config)
@@ -56,7 +56,7 @@ def run(name: str, episodes: int, driver_kwargs: dict, overrides: dict) -> dict:
     cost = speed = 0.0
     lateral: list[float] = []
     start = time.perf_counter()
-    for seed in held_out_seeds(episodes):
+    for seed in held_out_seeds(episodes, base=seed_base):
         obs, info = env.reset(seed=seed)
         ep_cost, ep_steps = 0.0, 0
         while True:
@@ -98,7 +98,7 @@ def run(name: str, episodes: int, driver_kwargs: dict, overrides: dict) -> dict:
         "driver_kwargs": driver_kwargs,
         "config_overrides": overrides,
         "episodes": episodes,
-        "seeds": f"held_out_seeds({episodes})",
+        "seeds": f"held_out_seeds({episodes}, base={seed_base})",
         "steps": steps,
         **{f"{o}_rate": outcomes[o] / episodes for o in ("arrival", "collision", "out_of_area", "timeout")},
         "collisions": outcomes["collision"],
@@ -132,12 +132,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="driver parameters")
     parser.add_argument("--config", default="{}", help="env config overrides (JSON)")
+    parser.add_argument(
+        "--seed-base", type=int, default=HELD_OUT_SEED_BASE,
+        help=f"first scenario seed (held-out {HELD_OUT_SEED_BASE}; validation {VALIDATION_SEED_BASE})",
+    )
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "scripted_driver.json"))
     args = parser.parse_args(argv)
-    result = run(args.driver, args.episodes, _parse_set(args.set), json.loads(args.config))
+    result = run(args.driver, args.episodes, _parse_set(args.set), json.loads(args.config), args.seed_base)
     terms = result["mean_cost_terms_per_step"]
     print(
-        f"{args.driver} on {args.episodes} held-out scenarios: arrival {result['arrival_rate']:.0%}, "
+        f"{args.driver} on {args.episodes} scenarios from seed {args.seed_base}: arrival {result['arrival_rate']:.0%}, "
         f"collision {result['collision_rate']:.0%}, out of area {result['out_of_area_rate']:.0%}, "
         f"timeout {result['timeout_rate']:.0%}"
     )

@@ -85,7 +85,7 @@ MULTILANE_DEFAULTS: dict[str, Any] = {
     "junction_spacing": [300.0, 600.0],  # [m] distance between consecutive junctions
     "junction_angle_range": [60.0, 120.0],  # [deg] crossing angle, drawn per junction
     "crossing_traffic": True,  # crossing roads carry yielding traffic
-    "crossing_flow_range": [200.0, 600.0],  # [veh/h per lane] of the crossing roads
+    "crossing_flow_range": [600.0, 1200.0],  # [veh/h per lane] of the crossing roads (the paper's flow range)
     "crossing_road_length": 120.0,  # [m] simulated length of each crossing arm
     # gap acceptance (docs/environment.md): in every main-road lane it will cross, each vehicle
     # must reach the conflict area crossing_gap_margin after the crossing vehicle has cleared

@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from sb3_dsach.envs.dynamics import AX_MAX
 from sb3_dsach.envs.road import RoadGeometry
 
 _any = np.logical_or.reduce  # faster than ndarray.any() on small arrays
@@ -52,6 +53,9 @@ LANE_CHANGE_MAX_BRAKING_IMPOSED = 2.0
 LANE_CHANGE_DELAY = 1.0
 COMMIT_DISTANCE = 10.0  # [m] a crossing vehicle this close to its stop line commits when it has the gap
 JUNCTION_WINDOW_MARGIN = 40.0  # [m] a junction is simulated while its conflict area is this far inside the window
+YIELD_BRAKING = 4.0  # [m/s^2] main-road traffic stops for a crossing vehicle in its lane at most this hard
+EGO_YIELD_BRAKING = 1.0  # [m/s^2] ... and the ego (actuator limit 1.5 m/s^2, reached after 0.6 s)
+STOP_ROOM = 3.0  # [m] ... ending this far before the conflict area
 STREAM_RANGE = 150.0  # [m] main-road vehicles farther from a junction are ignored by its gap acceptance
 NO_LANE_CHANGE_DISTANCE = 40.0  # [m] main-road traffic does not start lane changes this close to a junction
 MOBIL_CHECK_STEPS = 5  # MOBIL runs every 5 steps for the vehicles whose LANE_CHANGE_DELAY timer expired
@@ -113,7 +117,7 @@ def idm_acceleration(
     return idm_free(v, v_des) - idm_interaction(v, distance, v_lead, half_lengths) * has_lead
 
 
-def travel_time(distance: np.ndarray, v0: np.ndarray, acc: float, v_max: np.ndarray) -> np.ndarray:
+def travel_time(distance: np.ndarray, v0: np.ndarray, acc: float | np.ndarray, v_max: np.ndarray) -> np.ndarray:
     """Time to cover ``distance`` >= 0 from speed ``v0``, accelerating at ``acc`` up to ``v_max``.
 
     Broadcasts; a vehicle that cannot move (v0 = v_max = 0) never arrives (inf).
@@ -607,11 +611,15 @@ class Traffic:
 
     def _stream_entries(
         self, ego: tuple[float, float, float, float, float], x_range: tuple[float, float]
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Main-road streams within ``x_range`` as (lane, x, length, v, v_max, dir) entries, one per occupied lane.
+    ) -> tuple[np.ndarray, ...]:
+        """Main-road streams within ``x_range`` as (lane, x, length, v, v_max, dir, braking,
+        acceleration) entries, one per occupied lane.
 
         A vehicle changing lane is an entry of both lanes; the ego is an entry of every lane
         its footprint overlaps (if it is in its lanes), with ``v_max`` its reference speed.
+        ``braking`` is the deceleration the entry can be expected to stop with for a vehicle
+        entering its lane (``YIELD_BRAKING`` for traffic, ``EGO_YIELD_BRAKING`` for the ego),
+        ``acceleration`` the most it can speed up with (IDM's a_max; the ego's actuator limit).
         """
         m = self.main
         near = ((m[X] > x_range[0]) & (m[X] < x_range[1])).nonzero()[0]
@@ -635,7 +643,12 @@ class Traffic:
             e_v = np.concatenate([e_v, np.full(k, max(ev, 0.0))])
             e_vmax = np.concatenate([e_vmax, np.full(k, max(ev, evdes))])
             e_dir = np.concatenate([e_dir, np.ones(k)])
-        return e_lane, e_x, e_len, e_v, e_vmax, e_dir
+            e_brake = np.concatenate([np.full(idx.size, YIELD_BRAKING), np.full(k, EGO_YIELD_BRAKING)])
+            e_acc = np.concatenate([np.full(idx.size, COMFORT_ACC_MAX), np.full(k, AX_MAX)])
+        else:
+            e_brake = np.full(idx.size, YIELD_BRAKING)
+            e_acc = np.full(idx.size, COMFORT_ACC_MAX)
+        return e_lane, e_x, e_len, e_v, e_vmax, e_dir, e_brake, e_acc
 
     def _lane_intervals(self, jn, sel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Centre arc lengths (n_sel, 2n) between which crossing vehicles ``sel`` overlap each main lane band."""
@@ -657,7 +670,7 @@ class Traffic:
         vehicle's footprint enters the entry's lane.
         """
         c = self.cross
-        e_lane, e_x, e_len, e_v, e_vmax, e_dir = streams
+        e_lane, e_x, e_len, e_v, e_vmax, e_dir, e_brake, e_acc = streams
         s, v, v_des = c[CS, sel], c[CV, sel], c[CVDES, sel]
         s_lo, s_hi = self._lane_intervals(jn, sel)
         s_lo, s_hi = s_lo[:, e_lane], s_hi[:, e_lane]  # (n_sel, n_entries)
@@ -675,13 +688,18 @@ class Traffic:
         # distance of the entry's front to the area and of its rear past it, along its travel
         a_in = np.where(fwd, lo - (e_x + half), (e_x - half) - hi)
         a_out = np.where(fwd, hi - (e_x - half), (e_x + half) - lo)
-        # the main-road vehicle arrives at the earliest (speeding up at crossing_main_acceleration
-        # to at most its desired speed) and
+        # the main-road vehicle arrives at the earliest (speeding up to at most its desired speed) and
         # clears at the latest (at its present speed; never while standing)
-        t_arr = travel_time(np.maximum(a_in, 0.0), e_v, self.main_acc, e_vmax)
+        # a slow vehicle may start as IDM does (a_max (1 - (v / v0)^4)), a fast one speed up by main_acc
+        ratio = e_v / np.maximum(e_vmax, 0.01)
+        ratio *= ratio
+        acc = np.maximum(e_acc * (1.0 - ratio * ratio), np.minimum(self.main_acc, e_acc))
+        t_arr = travel_time(np.maximum(a_in, 0.0), e_v, acc, e_vmax)
         t_clear = np.where(e_v > 0.5, np.maximum(a_out, 0.0) / np.maximum(e_v, 0.5), np.inf)
         relevant = (d_out > 0.0) & (a_out > 0.0)
-        return relevant, t_in, t_out, t_arr, t_clear, s_lo
+        # room to stop (STOP_ROOM before the area) for a crossing vehicle entering its lane now
+        can_stop = a_in > e_v * e_v / (2.0 * e_brake) + STOP_ROOM
+        return relevant, t_in, t_out, t_arr, t_clear, s_lo, can_stop
 
     def _accepts_gap(self, times: tuple[np.ndarray, ...]) -> np.ndarray:
         """Gap acceptance of crossing vehicles ``sel`` (bool per vehicle).
@@ -692,7 +710,7 @@ class Traffic:
         the crossing vehicle enters it. Lanes already cleared and vehicles already past the
         area do not count.
         """
-        relevant, t_in, t_out, t_arr, t_clear, _ = times
+        relevant, t_in, t_out, t_arr, t_clear, _, _ = times
         m = self.gap_margin
         ok = (t_arr >= t_out + m) | (t_clear <= t_in - m) | ~relevant
         return np.logical_and.reduce(ok, axis=1)
@@ -700,19 +718,21 @@ class Traffic:
     def _update_holds(self, sel: np.ndarray, times: tuple[np.ndarray, ...]) -> None:
         """Safety net behind the gap acceptance, for committed crossing vehicles ``sel`` on the road.
 
-        A vehicle that is not waiting starts to wait (``CHOLD`` = the arc length where its
-        footprint would enter the lane) before a main lane it has not entered yet when a
-        vehicle of that stream occupies the conflict area or may reach it before the
-        crossing vehicle has cleared the lane (half the gap margin). A waiting vehicle goes on
-        only when the rest of its path passes the full gap acceptance again.
+        A vehicle waits (``CHOLD`` = the arc length where its footprint would enter the
+        lane) before a main lane it has not entered yet while a vehicle of that stream
+        occupies the conflict area, or may reach it before the crossing vehicle has cleared
+        the lane and could no longer stop for it (at ``YIELD_BRAKING``, the ego at
+        ``EGO_YIELD_BRAKING``). A main-road vehicle that can stop does so (the crossing
+        vehicle is an obstacle in its lane), so a crossing vehicle is not left standing in the
+        lanes it is crossing longer than the passage of a vehicle that cannot.
         """
         c = self.cross
-        relevant, t_in, t_out, t_arr, t_clear, s_lo = times
+        relevant, t_in, t_out, t_arr, t_clear, s_lo, can_stop = times
         s = c[CS, sel][:, None]
         ahead = s_lo > s - 0.5  # lanes not yet entered (a waiting vehicle stands at s_lo)
         held = np.isfinite(c[CHOLD, sel])
         m = np.where(held, self.gap_margin, 0.5 * self.gap_margin)[:, None]
-        conflict = relevant & ahead & (t_arr < t_out + m) & (t_clear > t_in - m)
+        conflict = relevant & ahead & (t_arr < t_out + m) & (t_clear > t_in - m) & ~can_stop
         hold = np.where(conflict, s_lo, np.inf).min(axis=1)
         # a waiting vehicle keeps (or moves back) its place until the whole rest of its path is clear
         c[CHOLD, sel] = np.where(held & np.isfinite(hold), np.minimum(c[CHOLD, sel], hold), hold)
