@@ -16,7 +16,7 @@ from sb3_dsach.envs.scripted import (
     travel_time,
 )
 from sb3_dsach.envs.traffic import CS
-from sb3_dsach.evaluation import evaluation_config, held_out_seeds
+from sb3_dsach.workflow.evaluation import evaluation_config, held_out_seeds
 
 W = 3.75
 LANE1_Y = -1.5 * W
@@ -166,3 +166,30 @@ def test_yields_to_a_committed_crossing_vehicle():
     assert trace[k][0] + 2.4 < float(jn.lane_conflict_lo[lane])
     assert e.traffic.cross[CS].max() > float(jn.s_exit[lane_c]) and trace[-1][0] > jn.box_hi
     env.close()
+
+
+def test_evaluate_cli_runs_the_scripted_driver(tmp_path):
+    """``evaluate --scripted idm`` writes the same metrics.json as for a model, serially and on a pool."""
+    import json
+
+    from sb3_dsach.envs import make_scripted_driver as exported
+    from sb3_dsach.workflow.evaluation.command import main
+
+    assert exported is make_scripted_driver
+    out = tmp_path / "idm"
+    assert main(["--scripted", "idm", "--episodes", "2", "--out", str(out), "--no-progress"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["episodes"] == 2 and metrics["collision_rate"] == 0.0
+    assert metrics["algo"] == "scripted-idm" and metrics["model"] == "scripted:idm"
+    pooled = tmp_path / "pool"
+    assert main(["--scripted", "idm", "--episodes", "2", "--n-envs", "2", "--out", str(pooled), "--no-progress"]) == 0
+    again = json.loads((pooled / "metrics.json").read_text())
+    assert again["arrival_rate"] == metrics["arrival_rate"] and again["km_driven"] == metrics["km_driven"]
+
+
+def test_evaluate_cli_rejects_a_bad_scripted_name(tmp_path, capsys):
+    from sb3_dsach.workflow.cli import main
+
+    assert main(["evaluate", "--scripted", "idn", "--episodes", "1", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "idn" in err and len(err.strip().splitlines()) == 1

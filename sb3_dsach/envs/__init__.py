@@ -10,7 +10,7 @@ from __future__ import annotations
 ENV_ID = "multilane-v0"
 ENTRY_POINT = "sb3_dsach.envs.multilane:MultiLaneEnv"
 
-__all__ = ["ENTRY_POINT", "ENV_ID", "MultiLaneEnv", "register_envs"]
+__all__ = ["ENTRY_POINT", "ENV_ID", "SCRIPTED_DRIVERS", "MultiLaneEnv", "make_scripted_driver", "register_envs"]
 
 
 def __getattr__(name: str):
@@ -18,6 +18,10 @@ def __getattr__(name: str):
         from sb3_dsach.envs.multilane import MultiLaneEnv
 
         return MultiLaneEnv
+    if name in ("SCRIPTED_DRIVERS", "make_scripted_driver"):  # the rule-based drivers (numpy only)
+        from sb3_dsach.envs import scripted
+
+        return getattr(scripted, name)
     raise AttributeError(f"module 'sb3_dsach.envs' has no attribute {name!r}")
 
 

@@ -4,7 +4,7 @@
 a generous time gap, a braking-distance check (the ego brakes at most 1.5 m/s^2), a
 moderate junction approach speed and junction yielding, and a lane-keeping steering
 law. It is an ``obs -> action`` callable (the observation itself is ignored), so it
-plugs into :func:`sb3_dsach.evaluation.evaluate_policy_scenarios` like a model::
+plugs into :func:`sb3_dsach.workflow.evaluation.evaluate_policy_scenarios` like a model::
 
     env = gym.make("multilane-v0")
     driver = make_scripted_driver("idm", env)

@@ -23,7 +23,11 @@ def build_parser() -> argparse.ArgumentParser:
             f"(seeds {HELD_OUT_SEED_BASE} + i) and write DIR/metrics.json and DIR/steps.csv."
         ),
     )
-    parser.add_argument("model", nargs="?", help="saved model (.zip); or --pretrained")
+    parser.add_argument("model", nargs="?", help="saved model (.zip); or --pretrained, or --scripted NAME")
+    parser.add_argument(
+        "--scripted", default=None, metavar="NAME",
+        help="run a rule-based driver of sb3_dsach.envs.scripted instead of a model (idm)",
+    )  # fmt: skip
     parser.add_argument("--episodes", type=int, default=50, help="number of held-out scenarios (default 50)")
     parser.add_argument("--out", required=True, help="output directory")
     parser.add_argument(
@@ -65,7 +69,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
     if args.env_config is not None and not isinstance(args.env_config, dict):
         raise SystemExit(f"--env-config must be a JSON object, got {args.env_config!r}")
-    model, model_name = model_from_args(args, parser)
+    if args.scripted is not None:
+        from sb3_dsach.envs.scripted import make_scripted_driver
+
+        if args.model is not None or args.pretrained:
+            parser.error("give a model file, --pretrained or --scripted NAME (exactly one)")
+        model, model_name = make_scripted_driver(args.scripted), f"scripted:{args.scripted}"
+        algo = f"scripted-{args.scripted}"
+    else:
+        model, model_name = model_from_args(args, parser)
+        algo = algorithm_name(model)
     config = evaluation_config(args.long_route, args.env_config)
     start = time.time()
     result = evaluate_policy_scenarios(
@@ -82,7 +95,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     extra = {
         "model": model_name,
-        "algo": algorithm_name(model),
+        "algo": algo,
         "seeds": [held_out_seeds(args.episodes, args.seed_base)[0], args.seed_base + args.episodes - 1],
         "reference_selection": not args.no_reference_selection,
         "env_config": config,

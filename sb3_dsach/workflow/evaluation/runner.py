@@ -35,6 +35,12 @@ def _wants_selection(agent: Agent, reference_selection: bool) -> bool:
     return bool(reference_selection) and hasattr(agent, "policy")
 
 
+def _bind(agent: Agent, env: Any) -> None:
+    """A scripted driver (``sb3_dsach.envs.scripted``) reads the env it drives: bind it to this one."""
+    if hasattr(agent, "bind"):
+        agent.bind(env)
+
+
 # Process-pool worker state: one env and one agent per worker process.
 _WORKER: dict[str, Any] = {}
 
@@ -47,6 +53,7 @@ def _worker_init(agent_blob: tuple[str, Any], env_id: str, config: dict[str, Any
     agent = load_model(io.BytesIO(payload), algo=kind) if kind != "callable" else payload
     _WORKER["agent"] = agent
     _WORKER["env"] = make_env(env_id, config)
+    _bind(agent, _WORKER["env"])
     options = {k: v for k, v in selection.items() if k != "enabled"}
     _WORKER["selector"] = ReferenceSelector(agent, **options) if selection["enabled"] else None
 
@@ -83,7 +90,8 @@ def evaluate_policy_scenarios(
     """Run ``agent`` deterministically on held-out scenarios and compute the metrics.
 
     :param agent: an SB3 model, or a callable obs -> action (a scripted policy; it
-        must be picklable when ``n_envs > 1``).
+        must be picklable when ``n_envs > 1``). A driver with a ``bind(env)`` method (the
+        scripted drivers of :mod:`sb3_dsach.envs.scripted`) is bound to the env it drives.
     :param seeds: one seed per episode; default :func:`held_out_seeds` (``n_episodes`` of them).
     :param env_config: env config; default :func:`evaluation_config` ().
     :param reference_selection: choose among the candidate references by the critics
@@ -110,6 +118,7 @@ def evaluate_policy_scenarios(
         if n_envs == 1:
             own_env = env is None
             env = make_env(env_id, config) if own_env else env
+            _bind(agent, env)
             selector = (
                 ReferenceSelector(agent, selection_period, hysteresis, selection_cost_weight) if selection else None
             )
