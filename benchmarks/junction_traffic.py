@@ -29,7 +29,12 @@ import numpy as np
 import sb3_dsach  # noqa: F401  (registers multilane-v0)
 from sb3_dsach.envs.rewards import rectangles_overlap
 from sb3_dsach.envs.traffic import CLEN, CS, CV, CWID
-from sb3_dsach.workflow.evaluation import HELD_OUT_SEED_BASE, VALIDATION_SEED_BASE, evaluation_config, held_out_seeds
+from sb3_dsach.workflow.evaluation import (
+    HELD_OUT_SEED_BASE,
+    VALIDATION_SEED_BASE,
+    evaluation_config,
+    held_out_seeds,
+)
 
 
 def crossing_main_overlaps(env) -> int:

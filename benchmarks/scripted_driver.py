@@ -28,7 +28,12 @@ import numpy as np
 
 import sb3_dsach  # noqa: F401  (registers multilane-v0)
 from sb3_dsach.envs.scripted import make_scripted_driver
-from sb3_dsach.workflow.evaluation import HELD_OUT_SEED_BASE, VALIDATION_SEED_BASE, evaluation_config, held_out_seeds
+from sb3_dsach.workflow.evaluation import (
+    HELD_OUT_SEED_BASE,
+    VALIDATION_SEED_BASE,
+    evaluation_config,
+    held_out_seeds,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 
