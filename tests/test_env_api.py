@@ -290,5 +290,8 @@ def test_traffic_does_not_run_into_itself():
         cross = (pairs >= n_main).any(axis=1)
         main_cross += int(cross.sum())
         main_main += int((~cross).sum())
-    assert main_cross == 0  # crossing traffic yields and main-road traffic stops for committed crossers
+    # crossing traffic accepts gaps, waits before a lane it cannot enter, and main-road traffic
+    # stops for a crossing vehicle inside its lane: they never overlap ...
+    assert main_cross == 0
+    assert env.traffic.crossings >= 10  # ... although crossing vehicles do cross
     assert main_main <= steps * 0.02  # rare side scrapes at the end of aborted lane changes at most
