@@ -56,6 +56,7 @@ JUNCTION_WINDOW_MARGIN = 40.0  # [m] a junction is simulated while its conflict 
 YIELD_BRAKING = 4.0  # [m/s^2] main-road traffic stops for a crossing vehicle in its lane at most this hard
 EGO_YIELD_BRAKING = 1.0  # [m/s^2] ... and the ego (actuator limit 1.5 m/s^2, reached after 0.6 s)
 STOP_ROOM = 3.0  # [m] ... ending this far before the conflict area
+JUNCTION_DECISION_STEPS = 2  # crossing vehicles decide (commit, wait, go on) every 0.2 s
 STREAM_RANGE = 150.0  # [m] main-road vehicles farther from a junction are ignored by its gap acceptance
 NO_LANE_CHANGE_DISTANCE = 40.0  # [m] main-road traffic does not start lane changes this close to a junction
 MOBIL_CHECK_STEPS = 5  # MOBIL runs every 5 steps for the vehicles whose LANE_CHANGE_DELAY timer expired
@@ -436,10 +437,10 @@ class Traffic:
             key[order],
         )
 
-    def _lane_now(self) -> np.ndarray:
-        """Lane each main-road vehicle occupies now (from its y), within its direction's lanes."""
+    def _lane_now(self, idx: np.ndarray | None = None) -> np.ndarray:
+        """Lane each main-road vehicle (or those at ``idx``) occupies now (from its y), within its direction's lanes."""
         n = self.geometry.lanes
-        m = self.main
+        m = self.main if idx is None else self.main[:, idx]
         k_now = np.floor(m[Y] * m[DIR] * (-1.0 / self.geometry.lane_width)).astype(np.int64)
         np.minimum(np.maximum(k_now, 0, out=k_now), n - 1, out=k_now)
         k_now += (m[DIR] < 0.0) * n
@@ -623,7 +624,7 @@ class Traffic:
         """
         m = self.main
         near = ((m[X] > x_range[0]) & (m[X] < x_range[1])).nonzero()[0]
-        lane_now = self._lane_now()[near]
+        lane_now = self._lane_now(near)
         lane_t = self.lane[near]
         ch = (lane_now != lane_t).nonzero()[0]
         idx = np.concatenate([near, near[ch]])
@@ -671,15 +672,14 @@ class Traffic:
         """
         c = self.cross
         e_lane, e_x, e_len, e_v, e_vmax, e_dir, e_brake, e_acc = streams
-        s, v, v_des = c[CS, sel], c[CV, sel], c[CVDES, sel]
-        s_lo, s_hi = self._lane_intervals(jn, sel)
-        s_lo, s_hi = s_lo[:, e_lane], s_hi[:, e_lane]  # (n_sel, n_entries)
-        d_in = np.maximum(s_lo - s[:, None], 0.0)
-        d_out = s_hi - s[:, None]
+        s, v, v_des = c[CS, sel][:, None], c[CV, sel][:, None], c[CVDES, sel][:, None]
+        lane_lo, lane_hi = self._lane_intervals(jn, sel)  # (n_sel, 2n): per main lane
         # the crossing vehicle enters at the earliest (IDM's a_max) and clears as predicted
-        # with crossing_acceleration
-        t_in = travel_time(d_in, v[:, None], COMFORT_ACC_MAX, v_des[:, None])
-        t_out = travel_time(np.maximum(d_out, 0.0), v[:, None], self.cross_acc, v_des[:, None])
+        # with crossing_acceleration; computed per lane, then spread over the lane's entries
+        t_in = travel_time(np.maximum(lane_lo - s, 0.0), v, COMFORT_ACC_MAX, v_des)[:, e_lane]
+        t_out = travel_time(np.maximum(lane_hi - s, 0.0), v, self.cross_acc, v_des)[:, e_lane]
+        s_lo = lane_lo[:, e_lane]  # (n_sel, n_entries)
+        d_out = lane_hi[:, e_lane] - s
         lane_c = self.cross_lane[sel]
         lo = jn.pair_conflict_lo[lane_c][:, e_lane]
         hi = jn.pair_conflict_hi[lane_c][:, e_lane]
@@ -761,7 +761,8 @@ class Traffic:
             near = uncommitted & (front >= stop - COMMIT_DISTANCE)
             near &= ~self._cross_lead_ok | ~uncommitted[lead]
             on_road = (~uncommitted) & (s - 0.5 * length < self._j_exit[cj, self.cross_lane])
-            if _any(near) or _any(on_road):
+            decide = self.steps % JUNCTION_DECISION_STEPS == 0
+            if decide and (_any(near) or _any(on_road)):
                 for j in np.unique(cj[near | on_road]):
                     jn = self.geometry.junctions[j]
                     sel = ((near | on_road) & (cj == j)).nonzero()[0]
