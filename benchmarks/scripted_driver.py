@@ -9,6 +9,7 @@ which each rule limited the acceleration, and the wall time.
     OMP_NUM_THREADS=1 python benchmarks/scripted_driver.py                # 50 scenarios, idm
     python benchmarks/scripted_driver.py --episodes 20 --set time_gap=3.0  # driver parameters
     python benchmarks/scripted_driver.py --config '{"crossing_flow_range": [400, 800]}'
+    python benchmarks/scripted_driver.py --driver standstill --out benchmarks/results/standstill.json
 
 Prints a summary and writes ``benchmarks/results/scripted_driver.json``.
 """
@@ -27,7 +28,7 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_dsach  # noqa: F401  (registers multilane-v0)
-from sb3_dsach.envs.scripted import make_scripted_driver
+from sb3_dsach.envs.scripted import IDMDriver, make_scripted_driver
 from sb3_dsach.workflow.evaluation import (
     HELD_OUT_SEED_BASE,
     VALIDATION_SEED_BASE,
@@ -48,11 +49,19 @@ def _parse_set(items: list[str]) -> dict[str, float | bool]:
     return out
 
 
+class StandStill(IDMDriver):
+    """Baseline ``--driver standstill``: brakes to a standstill at once and holds its lane."""
+
+    def desired_acceleration(self) -> float:
+        self.last = {"reason": "stop"}
+        return -1.5 if self._u.state[3] > 0.0 else 0.0
+
+
 def run(name: str, episodes: int, driver_kwargs: dict, overrides: dict, seed_base: int = HELD_OUT_SEED_BASE) -> dict:
     """All episodes; returns the summary dict (also the JSON payload)."""
     config = evaluation_config(overrides=overrides)
     env = gym.make("multilane-v0", config=config)
-    driver = make_scripted_driver(name, env, **driver_kwargs)
+    driver = StandStill(env, **driver_kwargs) if name == "standstill" else make_scripted_driver(name, env, **driver_kwargs)
     outcomes: Counter = Counter()
     terms: dict[str, float] = defaultdict(float)
     reasons: Counter = Counter()
@@ -133,7 +142,7 @@ def _commit() -> str | None:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--driver", default="idm")
+    parser.add_argument("--driver", default="idm", help="a scripted driver (idm) or the baseline 'standstill'")
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="driver parameters")
     parser.add_argument("--config", default="{}", help="env config overrides (JSON)")
