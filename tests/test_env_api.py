@@ -150,6 +150,14 @@ def test_nan_action_raises_and_out_of_range_is_clipped():
         ({"no_such_key": 1}, "unknown"),
         ({"simulation_frequency": 15}, "simulation_frequency"),
         ({"flow_range": [600.0, 5000.0]}, "flow_range"),
+        ({"crossing_gap_margin": -0.5}, "crossing_gap_margin"),
+        ({"crossing_acceleration": 0.0}, "crossing_acceleration"),
+        ({"crossing_main_acceleration": "fast"}, "crossing_main_acceleration"),
+        ({"crossing_obstacle_lookahead": float("inf")}, "crossing_obstacle_lookahead"),
+        ({"observation_behind": -1.0}, "observation_behind"),
+        ({"cost_weights": {"t_rt": 0.0}}, "t_rt"),
+        ({"cost_weights": {"d_side_window": -2.0}}, "d_side_window"),
+        ({"cost_weights": {"rho_rt": float("nan")}}, "rho_rt"),
     ],
 )
 def test_config_validation(bad, match):

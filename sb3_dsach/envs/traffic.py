@@ -1,4 +1,4 @@
-"""Vectorised traffic: IDM/MOBIL main-road streams and yielding junction crossing traffic.
+"""Vectorised traffic: IDM/MOBIL main-road streams and gap-accepting junction crossing traffic.
 
 All traffic state lives in numpy arrays (one column per vehicle); nothing here creates
 highway-env objects. Neighbours are found per lane with one ``argsort`` of
@@ -18,10 +18,18 @@ bounded by ``lane_change_speed`` and by 0.25 v. The ego is a leader / follower l
 vehicle.
 
 Crossing roads: vehicles follow IDM along their lane and stop with their front at the
-stop line while a main-road vehicle (ego included) is inside the conflict area or would
-reach it within ``crossing_gap_time``. A vehicle within ``COMMIT_DISTANCE`` of its line
-that has the gap (or that overran the line) is committed: it goes, and main-road traffic
-treats it as an obstacle at each lane's conflict entry until it has passed that lane.
+stop line. The first vehicle of a queue within ``COMMIT_DISTANCE`` of its line commits
+when it has a gap in every main-road stream it will cross (gap acceptance: each vehicle
+of each lane, the ego included, reaches this crossing lane's conflict area
+``crossing_gap_margin`` after the crossing vehicle has cleared the lane, or has left it
+before the crossing vehicle enters). Main-road traffic does not yield to waiting crossing
+vehicles; a committed one inside a main lane (or ``crossing_obstacle_lookahead`` from it)
+is an obstacle to that lane. A committed vehicle waits before a lane whose vehicles could
+no longer stop for it, until the rest of its path has a gap again. No main-road vehicle
+starts a lane change or is spawned within ``NO_LANE_CHANGE_DISTANCE`` /
+``JUNCTION_WINDOW_MARGIN`` of a junction, and a junction is simulated only while its
+conflict area is well inside the window. Decisions are taken every
+``JUNCTION_DECISION_STEPS`` steps.
 
 Spawning keeps the flow: in every lane the gap between a window edge and the nearest
 vehicle never exceeds the next spacing ``v h`` of the headway process
