@@ -58,13 +58,21 @@ def test_registration_and_spaces():
 
 
 def test_gymnasium_and_sb3_checkers():
+    import warnings
+
     from gymnasium.utils.env_checker import check_env as gym_check
     from stable_baselines3.common.env_checker import check_env as sb3_check
 
     env = gym.make("multilane-v0")
-    gym_check(env.unwrapped, skip_render_check=True)
-    sb3_check(env, warn=True)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        # both checkers raise on an API violation and warn on questionable choices
+        assert gym_check(env.unwrapped, skip_render_check=True) is None
+        assert sb3_check(env, warn=True) is None
     env.close()
+    # the only accepted remark: the observation Box is unbounded (the features are scaled, not clipped)
+    unexpected = [str(w.message) for w in caught if "infinity" not in str(w.message)]
+    assert unexpected == []
 
 
 def test_info_fields_every_step():
@@ -142,6 +150,14 @@ def test_nan_action_raises_and_out_of_range_is_clipped():
         ({"no_such_key": 1}, "unknown"),
         ({"simulation_frequency": 15}, "simulation_frequency"),
         ({"flow_range": [600.0, 5000.0]}, "flow_range"),
+        ({"crossing_gap_margin": -0.5}, "crossing_gap_margin"),
+        ({"crossing_acceleration": 0.0}, "crossing_acceleration"),
+        ({"crossing_main_acceleration": "fast"}, "crossing_main_acceleration"),
+        ({"crossing_obstacle_lookahead": float("inf")}, "crossing_obstacle_lookahead"),
+        ({"observation_behind": -1.0}, "observation_behind"),
+        ({"cost_weights": {"t_rt": 0.0}}, "t_rt"),
+        ({"cost_weights": {"d_side_window": -2.0}}, "d_side_window"),
+        ({"cost_weights": {"rho_rt": float("nan")}}, "rho_rt"),
     ],
 )
 def test_config_validation(bad, match):
@@ -207,29 +223,34 @@ def test_streaming_window_keeps_traffic_bounded_on_a_long_route():
 
 
 def test_crossing_vehicle_yields_then_crosses():
+    from sb3_dsach.envs.traffic import CCOMMIT, CS
+
     cfg = {"junctions": 1, "crossing_traffic": True, "junction_angle_range": [75.0, 75.0], "duration": 60.0}
     env = gym.make("multilane-v0", config=cfg).unwrapped
     env.reset(seed=0)
     jn = env.geometry.junctions[0]
     s_stop = float(jn.s_stop[0])
-    # ego 1.5 s from the conflict area at a steady 12 m/s: the crossing car must wait at its stop line
+    # ego 1.5 s from the conflict area at a steady 12 m/s in lane 1: the crossing car (lane 0,
+    # which crosses main lanes 2, 1, 0, then the oncoming ones) must not go before the ego
     env.place_scene(
         ego={"x": jn.box_lo - 18.0, "y": -1.5 * 3.75, "u": 12.0},
         crossing=[{"junction": 0, "lane": 0, "s": s_stop - 12.0, "speed": 6.0}],
         v_ref=12.0,
     )
-    for _ in range(30):
-        env.step(np.zeros(2))
-        assert env.traffic.cross[0, 0] + 2.4 <= s_stop + 0.5  # never past the stop line
-    assert not env.traffic.permission[0]  # the ego is inside the conflict area now
-    assert env.traffic.cross[0, 0] + 2.4 > s_stop - 6.0  # it has moved up to the stop line
-    # the crossing car is observed by the ego (it is within the perception distance)
-    assert env._blocks[2][7] == 1.0
-    # once the ego has passed (and no other main-road vehicle comes) it crosses
-    for _ in range(200):
-        env.step(np.zeros(2))
-    assert env.traffic.permission[0]
-    assert env.traffic.cross[0, 0] > float(jn.s_exit[0])
+    tr = env.traffic
+    s_enter_lane_1 = float(tr._lane_intervals(jn, np.array([0]))[0][0, 1])
+    ego_clear_x = float(jn.pair_conflict_hi[0, 1]) + 0.5 * env.config["ego_length"]
+    committed_at = None
+    for k in range(250):
+        _, _, _, _, info = env.step(np.zeros(2))
+        assert not info["crashed"]
+        if committed_at is None and tr.cross[CCOMMIT, 0] > 0:
+            committed_at = k
+        if env.state[0] < ego_clear_x:  # the ego still occupies lane 1's conflict area or comes to it
+            assert tr.cross[CS, 0] < s_enter_lane_1
+    assert committed_at is not None and committed_at >= 10  # it waited at first
+    assert tr.cross[CS, 0] > float(jn.s_exit[0])  # and it has crossed the whole road
+    assert tr.crossings == 1
 
 
 def test_main_traffic_stops_for_a_committed_crossing_car():
@@ -277,5 +298,8 @@ def test_traffic_does_not_run_into_itself():
         cross = (pairs >= n_main).any(axis=1)
         main_cross += int(cross.sum())
         main_main += int((~cross).sum())
-    assert main_cross == 0  # crossing traffic yields and main-road traffic stops for committed crossers
+    # crossing traffic accepts gaps, waits before a lane it cannot enter, and main-road traffic
+    # stops for a crossing vehicle inside its lane: they never overlap ...
+    assert main_cross == 0
+    assert env.traffic.crossings >= 10  # ... although crossing vehicles do cross
     assert main_main <= steps * 0.02  # rare side scrapes at the end of aborted lane changes at most

@@ -54,7 +54,11 @@ COST_WEIGHTS: dict[str, float] = {
     "d_side": 1.8,
     "d_st": 12.0,
     "d_ss": 2.0,
-    "d_b": 1.8,
+    "d_b": 0.3,  # the paper's 1.8 m, read on the body's clearance to the edge (docs/environment.md)
+    "d_side_window": 2.0,  # [m] longitudinal gap within which an adjacent-lane vehicle is alongside
+    "rho_rt": 5.0,  # c_rear weight, as rho_ft (not in the paper, docs/environment.md)
+    "t_rt": 2.0,  # [s] c_rear time-to-collision scale
+    "d_rear": 50.0,  # [m] c_rear looks this far behind
     "v_eps": 1.0,
     "collision_penalty": 100.0,
     "out_of_area_penalty": 400.0,
@@ -81,9 +85,15 @@ MULTILANE_DEFAULTS: dict[str, Any] = {
     "junction_spacing": [300.0, 600.0],  # [m] distance between consecutive junctions
     "junction_angle_range": [60.0, 120.0],  # [deg] crossing angle, drawn per junction
     "crossing_traffic": True,  # crossing roads carry yielding traffic
-    "crossing_flow_range": [200.0, 600.0],  # [veh/h per lane] of the crossing roads
+    "crossing_flow_range": [600.0, 1200.0],  # [veh/h per lane] of the crossing roads (the paper's flow range)
     "crossing_road_length": 120.0,  # [m] simulated length of each crossing arm
-    "crossing_gap_time": 4.0,  # [s] a crossing vehicle goes when no main-road vehicle is closer in time
+    # gap acceptance (docs/environment.md): in every main-road lane it will cross, each vehicle
+    # must reach the conflict area crossing_gap_margin after the crossing vehicle has cleared
+    # that lane, or have left it crossing_gap_margin before the crossing vehicle enters it
+    "crossing_gap_margin": 0.0,  # [s]
+    "crossing_acceleration": 3.0,  # [m/s^2] predicts when a crossing vehicle (from its speed) clears a lane
+    "crossing_main_acceleration": 0.5,  # [m/s^2] main-road vehicles are assumed to speed up at most this much
+    "crossing_obstacle_lookahead": 1.0,  # [s] main-road traffic brakes for a crossing vehicle this close to its lane
     # traffic (main road)
     "flow_range": [600.0, 1200.0],  # [veh/h per lane] drawn per episode and lane
     "traffic_density_scale": 1.0,  # multiplies the drawn flows
@@ -111,6 +121,9 @@ MULTILANE_DEFAULTS: dict[str, Any] = {
     # observation
     "surrounding_vehicles": 8,  # M
     "perception_distance": 80.0,  # [m] vehicles farther than this are not observed
+    # slots go first to the ego's lane ahead (d_front), then to same-direction neighbours from
+    # observation_behind behind to d_front ahead, then to crossing vehicles on the ego's path
+    "observation_behind": 30.0,  # [m]
     "observation_scales": dict(OBSERVATION_SCALES),
     # reward and cost
     "reward_weights": dict(REWARD_WEIGHTS),
@@ -249,7 +262,10 @@ def validate_config(config: dict[str, Any]) -> None:
             f"config['crossing_road_length'] = {config['crossing_road_length']!r} must be at least "
             f"{2 * road_half} m (twice the half width of the main road)"
         )
-    _positive(config, "crossing_gap_time", strict=False)
+    _positive(config, "crossing_gap_margin", strict=False)
+    _positive(config, "crossing_acceleration")
+    _positive(config, "crossing_main_acceleration")
+    _positive(config, "crossing_obstacle_lookahead", strict=False)
 
     headway = _positive(config, "min_time_headway")
     flow = _range(config, "flow_range", 0.0)
@@ -312,6 +328,7 @@ def validate_config(config: dict[str, Any]) -> None:
             f"config['surrounding_vehicles'] = {m!r}: the 93-float observation is defined for M = 8"
         )
     _positive(config, "perception_distance")
+    _positive(config, "observation_behind", strict=False)
     for key, defaults in _NESTED.items():
         for name in defaults:
             value = config[key][name]
@@ -321,7 +338,7 @@ def validate_config(config: dict[str, Any]) -> None:
                 raise ValueError(f"config[{key!r}][{name!r}] must be > 0, got {value!r}")
             if key != "observation_scales" and value < 0 and name != "r_live":
                 raise ValueError(f"config[{key!r}][{name!r}] must be >= 0, got {value!r}")
-    for name in ("dt_ft", "d_st", "d_ss", "d_b", "v_eps"):
+    for name in ("dt_ft", "d_st", "d_ss", "d_b", "v_eps", "t_rt"):
         if config["cost_weights"][name] <= 0:
             raise ValueError(
                 f"config['cost_weights'][{name!r}] must be > 0, got {config['cost_weights'][name]!r}"

@@ -28,6 +28,7 @@ from sb3_dsach.envs.observation import (
     assemble,
     observation_scale_vector,
     reference_errors,
+    slot_priority,
     surrounding_block,
     to_ego_frame,
     wrap_to_pi,
@@ -117,6 +118,7 @@ class MultiLaneEnv(AbstractEnv):
         self._ego_length = float(cfg["ego_length"])
         self._ego_width = float(cfg["ego_width"])
         self._perception = float(cfg["perception_distance"])
+        self._obs_behind = float(cfg["observation_behind"])
         self._radius = max(self._perception, cfg["cost_weights"]["d_front"] + 10.0)
         self._rw = dict(cfg["reward_weights"])
         self._cw = dict(cfg["cost_weights"])
@@ -208,7 +210,9 @@ class MultiLaneEnv(AbstractEnv):
         """Observation and info of the current state (no state change)."""
         x, y, phi, u, v, w = self.state
         g = self.geometry
-        xs, ys, hs, vs, ls, ws = self.traffic.vehicles((x - self._radius, x + self._radius))
+        xs, ys, hs, vs, ls, ws, direction, pending = self.traffic.vehicles(
+            (x - self._radius, x + self._radius), kinds_for_ego_x=x
+        )
         x_e, y_e, h_rel = to_ego_frame(xs - x, ys - y, hs, phi)
         crashed = False
         if x_e.size:
@@ -232,14 +236,25 @@ class MultiLaneEnv(AbstractEnv):
         d_left, d_right = g.boundary_distances(y)
         out_of_area = d_left < 0.0 or d_right < 0.0
         arrived = (not crashed) and (not out_of_area) and x >= g.x_end
-        o_sur = surrounding_block(x_e, y_e, h_rel, vs, ls, ws, self._perception)
-        cterms = cost_terms(x_e, y_e, ls, ws, self._ego_length, self._ego_width, u, d_left, d_right, self._cw)
+        lane_offset = self._lane_offsets(ys, y)
+        same_direction = direction > 0.0
+        priority = slot_priority(
+            xs - x, lane_offset, same_direction, pending, self._cw["d_front"], self._obs_behind
+        )
+        o_sur = surrounding_block(x_e, y_e, h_rel, vs, ls, ws, self._perception, priority=priority)
+        side = same_direction & (np.abs(lane_offset) == 1)
+        rear = same_direction & (lane_offset == 0)
+        cterms = cost_terms(
+            x_e, y_e, ls, ws, self._ego_length, self._ego_width, u, d_left, d_right, self._cw,
+            side=side, rear=rear, v_along=vs * np.cos(h_rel),
+        )
         front_gap = cterms.pop("front_gap")
         cterms["collision"] = self._cw["collision_penalty"] if crashed else 0.0
         cterms["out_of_area"] = self._cw["out_of_area_penalty"] if out_of_area else 0.0
         cost = (
             cterms["c_front"]
             + cterms["c_space"]
+            + cterms["c_rear"]
             + cterms["c_b"]
             + cterms["collision"]
             + cterms["out_of_area"]
@@ -285,6 +300,12 @@ class MultiLaneEnv(AbstractEnv):
             "n_vehicles": self.traffic.n_vehicles,
         }
         return obs, info
+
+    def _lane_offsets(self, ys: np.ndarray, y: float) -> np.ndarray:
+        """Lane of vehicles at world ``ys`` relative to the ego's lane (99 outside the ego's direction)."""
+        g = self.geometry
+        in_lanes = (ys >= -g.half_width) & (ys <= 0.0)
+        return np.where(in_lanes, np.floor(-ys / g.lane_width) - g.ego_lane_of(y), 99.0)
 
     # ------------------------------------------------------------------ reference candidates
     def _candidate_lanes(self) -> dict[str, int | None]:

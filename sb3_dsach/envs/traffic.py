@@ -1,4 +1,4 @@
-"""Vectorised traffic: IDM/MOBIL main-road streams and yielding junction crossing traffic.
+"""Vectorised traffic: IDM/MOBIL main-road streams and gap-accepting junction crossing traffic.
 
 All traffic state lives in numpy arrays (one column per vehicle); nothing here creates
 highway-env objects. Neighbours are found per lane with one ``argsort`` of
@@ -18,10 +18,18 @@ bounded by ``lane_change_speed`` and by 0.25 v. The ego is a leader / follower l
 vehicle.
 
 Crossing roads: vehicles follow IDM along their lane and stop with their front at the
-stop line while a main-road vehicle (ego included) is inside the conflict area or would
-reach it within ``crossing_gap_time``. A vehicle within ``COMMIT_DISTANCE`` of its line
-that has the gap (or that overran the line) is committed: it goes, and main-road traffic
-treats it as an obstacle at each lane's conflict entry until it has passed that lane.
+stop line. The first vehicle of a queue within ``COMMIT_DISTANCE`` of its line commits
+when it has a gap in every main-road stream it will cross (gap acceptance: each vehicle
+of each lane, the ego included, reaches this crossing lane's conflict area
+``crossing_gap_margin`` after the crossing vehicle has cleared the lane, or has left it
+before the crossing vehicle enters). Main-road traffic does not yield to waiting crossing
+vehicles; a committed one inside a main lane (or ``crossing_obstacle_lookahead`` from it)
+is an obstacle to that lane. A committed vehicle waits before a lane whose vehicles could
+no longer stop for it, until the rest of its path has a gap again. No main-road vehicle
+starts a lane change or is spawned within ``NO_LANE_CHANGE_DISTANCE`` /
+``JUNCTION_WINDOW_MARGIN`` of a junction, and a junction is simulated only while its
+conflict area is well inside the window. Decisions are taken every
+``JUNCTION_DECISION_STEPS`` steps.
 
 Spawning keeps the flow: in every lane the gap between a window edge and the nearest
 vehicle never exceeds the next spacing ``v h`` of the headway process
@@ -36,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from sb3_dsach.envs.dynamics import AX_MAX
 from sb3_dsach.envs.road import RoadGeometry
 
 _any = np.logical_or.reduce  # faster than ndarray.any() on small arrays
@@ -51,6 +60,13 @@ LANE_CHANGE_MIN_ACC_GAIN = 0.2
 LANE_CHANGE_MAX_BRAKING_IMPOSED = 2.0
 LANE_CHANGE_DELAY = 1.0
 COMMIT_DISTANCE = 10.0  # [m] a crossing vehicle this close to its stop line commits when it has the gap
+JUNCTION_WINDOW_MARGIN = 40.0  # [m] a junction is simulated while its conflict area is this far inside the window
+YIELD_BRAKING = 4.0  # [m/s^2] main-road traffic stops for a crossing vehicle in its lane at most this hard
+EGO_YIELD_BRAKING = 1.0  # [m/s^2] ... and the ego (actuator limit 1.5 m/s^2, reached after 0.6 s)
+STOP_ROOM = 3.0  # [m] ... ending this far before the conflict area
+JUNCTION_DECISION_STEPS = 2  # crossing vehicles decide (commit, wait, go on) every 0.2 s
+STREAM_RANGE = 150.0  # [m] main-road vehicles farther from a junction are ignored by its gap acceptance
+NO_LANE_CHANGE_DISTANCE = 40.0  # [m] main-road traffic does not start lane changes this close to a junction
 MOBIL_CHECK_STEPS = 5  # MOBIL runs every 5 steps for the vehicles whose LANE_CHANGE_DELAY timer expired
 _SQRT_AB = 2.0 * math.sqrt(-COMFORT_ACC_MAX * COMFORT_ACC_MIN)
 _K = 1.0e7  # lane key stride: |s| < 5e6 m always holds
@@ -59,8 +75,8 @@ _K = 1.0e7  # lane key stride: |s| < 5e6 m always holds
 X, Y, V, VDES, LEN, WID, OFF, TIMER, VY, DIR = range(10)  # DIR: +1 ego direction, -1 oncoming
 N_MAIN_FIELDS = 10
 # crossing fields (rows of Traffic.cross)
-CS, CV, CVDES, CLEN, CWID, CBX, CBY, CDX, CDY, CHEAD, CCOMMIT, CSTOP = range(12)
-N_CROSS_FIELDS = 12
+CS, CV, CVDES, CLEN, CWID, CBX, CBY, CDX, CDY, CHEAD, CCOMMIT, CSTOP, CHOLD = range(13)
+N_CROSS_FIELDS = 13  # CHOLD: arc length a committed vehicle waits before (inf: none)
 _VIEW_ROWS = [X, Y, VY, V, LEN, WID]  # rows 2, 3 are overwritten with heading, speed
 _CROSS_VIEW_ROWS = [CS, CS, CHEAD, CV, CLEN, CWID]  # rows 0, 1 are overwritten with x, y
 
@@ -110,6 +126,21 @@ def idm_acceleration(
     return idm_free(v, v_des) - idm_interaction(v, distance, v_lead, half_lengths) * has_lead
 
 
+def travel_time(distance: np.ndarray, v0: np.ndarray, acc: float | np.ndarray, v_max: np.ndarray) -> np.ndarray:
+    """Time to cover ``distance`` >= 0 from speed ``v0``, accelerating at ``acc`` up to ``v_max``.
+
+    Broadcasts; a vehicle that cannot move (v0 = v_max = 0) never arrives (inf).
+    """
+    v0 = np.maximum(v0, 0.0)
+    v_top = np.maximum(v_max, v0)
+    d_acc = (v_top * v_top - v0 * v0) / (2.0 * acc)
+    t_acc = (np.sqrt(v0 * v0 + 2.0 * acc * np.minimum(distance, d_acc)) - v0) / acc
+    rest = np.maximum(distance - d_acc, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_cruise = np.where(rest > 0.0, rest / v_top, 0.0)
+    return t_acc + t_cruise
+
+
 class Traffic:
     """Main-road and crossing traffic of one episode, as arrays.
 
@@ -140,18 +171,21 @@ class Traffic:
         self.spawn_interval = int(config["spawn_check_interval"])
         self.crossing_enabled = bool(config["crossing_traffic"]) and len(geometry.junctions) > 0
         self.cross_length = float(config["crossing_road_length"])
-        self.gap_time = float(config["crossing_gap_time"])
+        self.gap_margin = float(config["crossing_gap_margin"])
+        self.cross_acc = float(config["crossing_acceleration"])
+        self.main_acc = float(config["crossing_main_acceleration"])
+        self.obstacle_lookahead = float(config["crossing_obstacle_lookahead"])
         self.ego_half_width = 0.5 * float(config["ego_width"]) + 0.3
         j = len(geometry.junctions)
         self.cross_flow = rng.uniform(*config["crossing_flow_range"], size=(j, 2 * n)) * scale
         self.next_arrival = np.zeros((j, 2 * n))
         self.active = np.zeros(j, dtype=bool)
-        self.permission = np.ones(j, dtype=bool)
         self.streaming = True  # False in scripted scenes: no spawning / removal
         self._draws: list[tuple[float, float, float, float]] = []
         self._next: dict[tuple[int, int], tuple[float, float, float, float, float]] = {}
         self.time = 0.0
         self.steps = 0
+        self.crossings = 0  # crossing vehicles that have cleared the main road so far
         self.main = np.zeros((N_MAIN_FIELDS, 0))
         self.lane = np.zeros(0, dtype=np.int64)  # target lane of each main-road vehicle
         self.cross = np.zeros((N_CROSS_FIELDS, 0))
@@ -162,6 +196,7 @@ class Traffic:
         # per junction, as arrays for the vectorised crossing step
         js = geometry.junctions
         self._j_exit = np.array([jn.s_exit for jn in js]).reshape(j, 2 * n)
+        self._j_box = np.array([(jn.box_lo, jn.box_hi) for jn in js]).reshape(j, 2)
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -275,6 +310,7 @@ class Traffic:
             jn.theta if sign > 0 else jn.theta - math.pi,
             1.0 if s + length / 2 > jn.s_stop[lane] else 0.0,
             jn.s_stop[lane],
+            math.inf,
         )
         self.cross = np.concatenate([self.cross, col], axis=1)
         self.cross_j = np.append(self.cross_j, junction)
@@ -409,10 +445,10 @@ class Traffic:
             key[order],
         )
 
-    def _lane_now(self) -> np.ndarray:
-        """Lane each main-road vehicle occupies now (from its y), within its direction's lanes."""
+    def _lane_now(self, idx: np.ndarray | None = None) -> np.ndarray:
+        """Lane each main-road vehicle (or those at ``idx``) occupies now (from its y), within its direction's lanes."""
         n = self.geometry.lanes
-        m = self.main
+        m = self.main if idx is None else self.main[:, idx]
         k_now = np.floor(m[Y] * m[DIR] * (-1.0 / self.geometry.lane_width)).astype(np.int64)
         np.minimum(np.maximum(k_now, 0, out=k_now), n - 1, out=k_now)
         k_now += (m[DIR] < 0.0) * n
@@ -470,6 +506,9 @@ class Traffic:
         if fire is not None and _any(fire):
             m[TIMER, fire] = 0.0
             fire &= v >= 1.0
+            if self._j_box.size:  # no lane changes at junctions (nor just before them)
+                for lo, hi in self._j_box:
+                    fire &= (m[X] < lo - NO_LANE_CHANGE_DISTANCE) | (m[X] > hi + NO_LANE_CHANGE_DISTANCE)
             if _any(fire):
                 self._mobil(
                     fire.nonzero()[0],
@@ -544,7 +583,9 @@ class Traffic:
             return
         lo, hi = ego_x - self.behind, ego_x + self.ahead
         for j, jn in enumerate(self.geometry.junctions):
-            inside = lo <= jn.x <= hi
+            # simulated only while its conflict area is well inside the window, so that no
+            # main-road vehicle is spawned near it
+            inside = lo + JUNCTION_WINDOW_MARGIN <= jn.box_lo and jn.box_hi <= hi - JUNCTION_WINDOW_MARGIN
             if inside and not self.active[j]:
                 self.active[j] = True
                 self._fill_crossing(j)
@@ -577,21 +618,132 @@ class Traffic:
                     self.add_crossing(j, c, s_i, v0, vd, length, width, off)
                     v_lead = v0
 
-    def _main_blocks_junction(self, jn, ego: tuple[float, float, float, float, float]) -> bool:
-        """Is a main-road vehicle (ego included) in the conflict area or within the gap time of it?"""
+    def _stream_entries(
+        self, ego: tuple[float, float, float, float, float], x_range: tuple[float, float]
+    ) -> tuple[np.ndarray, ...]:
+        """Main-road streams within ``x_range`` as (lane, x, length, v, v_max, dir, braking,
+        acceleration) entries, one per occupied lane.
+
+        A vehicle changing lane is an entry of both lanes; the ego is an entry of every lane
+        its footprint overlaps (if it is in its lanes), with ``v_max`` its reference speed.
+        ``braking`` is the deceleration the entry can be expected to stop with for a vehicle
+        entering its lane (``YIELD_BRAKING`` for traffic, ``EGO_YIELD_BRAKING`` for the ego),
+        ``acceleration`` the most it can speed up with (IDM's a_max; the ego's actuator limit).
+        """
         m = self.main
-        lo, hi, t_gap = jn.box_lo, jn.box_hi, self.gap_time
-        ex, ey, ev, elen, _ = ego
-        f, r = ex + elen / 2, ex - elen / 2
-        if (f >= lo and r <= hi) or (f < lo and lo - f < ev * t_gap):
-            return True
-        if not self.n_main:
-            return False
-        # p: distance of the area's centre ahead of each vehicle along its travel direction;
-        # blocking while not fully past (p > -reach0) and no more than v t_gap away (p < v t_gap + reach0)
-        reach0 = m[LEN] * 0.5 + 0.5 * (hi - lo)
-        p = (0.5 * (lo + hi) - m[X]) * m[DIR]
-        return bool(_any((p > -reach0) & (p < m[V] * t_gap + reach0)))
+        near = ((m[X] > x_range[0]) & (m[X] < x_range[1])).nonzero()[0]
+        lane_now = self._lane_now(near)
+        lane_t = self.lane[near]
+        ch = (lane_now != lane_t).nonzero()[0]
+        idx = np.concatenate([near, near[ch]])
+        e_lane = np.concatenate([lane_now, lane_t[ch]])
+        e_x, e_len, e_v, e_dir = m[X, idx], m[LEN, idx], m[V, idx], m[DIR, idx]
+        e_vmax = np.maximum(m[VDES, idx], e_v)
+        g = self.geometry
+        ex, ey, ev, elen, evdes = ego
+        if -g.half_width <= ey <= 0.0 and x_range[0] < ex < x_range[1]:
+            w, hw = g.lane_width, self.ego_half_width
+            k_lo = max(int(math.floor(-(ey + hw) / w)), 0)
+            k_hi = min(int(math.floor(-(ey - hw) / w)), g.lanes - 1)
+            k = k_hi - k_lo + 1
+            e_lane = np.concatenate([e_lane, np.arange(k_lo, k_hi + 1)])
+            e_x = np.concatenate([e_x, np.full(k, ex)])
+            e_len = np.concatenate([e_len, np.full(k, elen)])
+            e_v = np.concatenate([e_v, np.full(k, max(ev, 0.0))])
+            e_vmax = np.concatenate([e_vmax, np.full(k, max(ev, evdes))])
+            e_dir = np.concatenate([e_dir, np.ones(k)])
+            e_brake = np.concatenate([np.full(idx.size, YIELD_BRAKING), np.full(k, EGO_YIELD_BRAKING)])
+            e_acc = np.concatenate([np.full(idx.size, COMFORT_ACC_MAX), np.full(k, AX_MAX)])
+        else:
+            e_brake = np.full(idx.size, YIELD_BRAKING)
+            e_acc = np.full(idx.size, COMFORT_ACC_MAX)
+        return e_lane, e_x, e_len, e_v, e_vmax, e_dir, e_brake, e_acc
+
+    def _lane_intervals(self, jn, sel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Centre arc lengths (n_sel, 2n) between which crossing vehicles ``sel`` overlap each main lane band."""
+        c = self.cross
+        ext = 0.5 * c[CLEN, sel] * jn.sin + 0.5 * c[CWID, sel] * abs(jn.cos) + 0.5 * self.geometry.lane_width
+        sigma = c[CDY, sel][:, None]  # the vehicle's own line (its lateral offset included)
+        rel = self.lane_y[None, :] - c[CBY, sel][:, None]
+        a = (rel - ext[:, None]) / sigma
+        b = (rel + ext[:, None]) / sigma
+        return np.minimum(a, b), np.maximum(a, b)
+
+    def _conflict_times(self, jn, sel: np.ndarray, streams) -> tuple[np.ndarray, ...]:
+        """Per crossing vehicle ``sel`` x stream entry: when the crossing vehicle enters / clears
+        the entry's lane and when the entry reaches / clears the conflict area of that pair.
+
+        Returns ``(relevant, t_in, t_out, t_arr, t_clear, s_lo)`` of shape (n_sel, n_entries):
+        ``relevant`` is False where the crossing vehicle has already cleared the lane or the
+        main-road vehicle has passed the conflict area; ``s_lo`` is where the crossing
+        vehicle's footprint enters the entry's lane.
+        """
+        c = self.cross
+        e_lane, e_x, e_len, e_v, e_vmax, e_dir, e_brake, e_acc = streams
+        s, v, v_des = c[CS, sel][:, None], c[CV, sel][:, None], c[CVDES, sel][:, None]
+        lane_lo, lane_hi = self._lane_intervals(jn, sel)  # (n_sel, 2n): per main lane
+        # the crossing vehicle enters at the earliest (IDM's a_max) and clears as predicted
+        # with crossing_acceleration; computed per lane, then spread over the lane's entries
+        t_in = travel_time(np.maximum(lane_lo - s, 0.0), v, COMFORT_ACC_MAX, v_des)[:, e_lane]
+        t_out = travel_time(np.maximum(lane_hi - s, 0.0), v, self.cross_acc, v_des)[:, e_lane]
+        s_lo = lane_lo[:, e_lane]  # (n_sel, n_entries)
+        d_out = lane_hi[:, e_lane] - s
+        lane_c = self.cross_lane[sel]
+        lo = jn.pair_conflict_lo[lane_c][:, e_lane]
+        hi = jn.pair_conflict_hi[lane_c][:, e_lane]
+        half = 0.5 * e_len
+        fwd = e_dir > 0.0
+        # distance of the entry's front to the area and of its rear past it, along its travel
+        a_in = np.where(fwd, lo - (e_x + half), (e_x - half) - hi)
+        a_out = np.where(fwd, hi - (e_x - half), (e_x + half) - lo)
+        # the main-road vehicle arrives at the earliest (speeding up to at most its desired speed) and
+        # clears at the latest (at its present speed; never while standing)
+        # a slow vehicle may start as IDM does (a_max (1 - (v / v0)^4)), a fast one speed up by main_acc
+        ratio = e_v / np.maximum(e_vmax, 0.01)
+        ratio *= ratio
+        acc = np.maximum(e_acc * (1.0 - ratio * ratio), np.minimum(self.main_acc, e_acc))
+        t_arr = travel_time(np.maximum(a_in, 0.0), e_v, acc, e_vmax)
+        t_clear = np.where(e_v > 0.5, np.maximum(a_out, 0.0) / np.maximum(e_v, 0.5), np.inf)
+        relevant = (d_out > 0.0) & (a_out > 0.0)
+        # room to stop (STOP_ROOM before the area) for a crossing vehicle entering its lane now
+        can_stop = a_in > e_v * e_v / (2.0 * e_brake) + STOP_ROOM
+        return relevant, t_in, t_out, t_arr, t_clear, s_lo, can_stop
+
+    def _accepts_gap(self, times: tuple[np.ndarray, ...]) -> np.ndarray:
+        """Gap acceptance of crossing vehicles ``sel`` (bool per vehicle).
+
+        For every main-road stream it will cross (the ego included), each vehicle of that
+        stream must either reach the pair's conflict area ``crossing_gap_margin`` after the
+        crossing vehicle has cleared the lane, or have left it ``crossing_gap_margin`` before
+        the crossing vehicle enters it. Lanes already cleared and vehicles already past the
+        area do not count.
+        """
+        relevant, t_in, t_out, t_arr, t_clear, _, _ = times
+        m = self.gap_margin
+        ok = (t_arr >= t_out + m) | (t_clear <= t_in - m) | ~relevant
+        return np.logical_and.reduce(ok, axis=1)
+
+    def _update_holds(self, sel: np.ndarray, times: tuple[np.ndarray, ...]) -> None:
+        """Safety net behind the gap acceptance, for committed crossing vehicles ``sel`` on the road.
+
+        A vehicle waits (``CHOLD`` = the arc length where its footprint would enter the
+        lane) before a main lane it has not entered yet while a vehicle of that stream
+        occupies the conflict area, or may reach it before the crossing vehicle has cleared
+        the lane and could no longer stop for it (at ``YIELD_BRAKING``, the ego at
+        ``EGO_YIELD_BRAKING``). A main-road vehicle that can stop does so (the crossing
+        vehicle is an obstacle in its lane), so a crossing vehicle is not left standing in the
+        lanes it is crossing longer than the passage of a vehicle that cannot.
+        """
+        c = self.cross
+        relevant, t_in, t_out, t_arr, t_clear, s_lo, can_stop = times
+        s = c[CS, sel][:, None]
+        ahead = s_lo > s - 0.5  # lanes not yet entered (a waiting vehicle stands at s_lo)
+        held = np.isfinite(c[CHOLD, sel])
+        m = np.where(held, self.gap_margin, 0.5 * self.gap_margin)[:, None]
+        conflict = relevant & ahead & (t_arr < t_out + m) & (t_clear > t_in - m) & ~can_stop
+        hold = np.where(conflict, s_lo, np.inf).min(axis=1)
+        # a waiting vehicle keeps (or moves back) its place until the whole rest of its path is clear
+        c[CHOLD, sel] = np.where(held & np.isfinite(hold), np.minimum(c[CHOLD, sel], hold), hold)
 
     def _step_crossing(self, ego: tuple[float, float, float, float, float]) -> None:
         dt = self.dt
@@ -600,8 +752,6 @@ class Traffic:
         if not _any(self.active):
             self._obstacles = (np.zeros(0, dtype=np.int64), np.zeros(0))
             return
-        for j in np.flatnonzero(self.active):
-            self.permission[j] = not self._main_blocks_junction(self.geometry.junctions[j], ego)
         if self._cross_dirty:
             self._sort_cross()
         c = self.cross
@@ -613,33 +763,65 @@ class Traffic:
             inter *= self._cross_lead_ok
             stop = c[CSTOP]
             front = s + 0.5 * length
-            permitted = self.permission[cj]
-            # a vehicle near its stop line that has the gap commits: it will not stop any more,
-            # and main-road traffic yields to it from now on (obstacles below)
             uncommitted = c[CCOMMIT] == 0.0
-            go = uncommitted & permitted & (front >= stop - COMMIT_DISTANCE)
-            if _any(go):
-                c[CCOMMIT, go] = 1.0
-                uncommitted &= ~go
-            waiting = uncommitted & ~permitted
-            if _any(waiting):  # the stop line is a standing leader (front stops at the line)
+            # candidates: near their stop line and first in their queue (behind a committed
+            # vehicle or none)
+            near = uncommitted & (front >= stop - COMMIT_DISTANCE)
+            near &= ~self._cross_lead_ok | ~uncommitted[lead]
+            on_road = (~uncommitted) & (s - 0.5 * length < self._j_exit[cj, self.cross_lane])
+            decide = self.steps % JUNCTION_DECISION_STEPS == 0
+            if decide and (_any(near) or _any(on_road)):
+                for j in np.unique(cj[near | on_road]):
+                    jn = self.geometry.junctions[j]
+                    sel = ((near | on_road) & (cj == j)).nonzero()[0]
+                    # only main-road vehicles near the junction can matter
+                    streams = self._stream_entries(ego, (jn.x - STREAM_RANGE, jn.x + STREAM_RANGE))
+                    if not streams[0].size:
+                        c[CCOMMIT, sel[near[sel]]] = 1.0
+                        c[CHOLD, sel] = np.inf
+                        continue
+                    times = self._conflict_times(jn, sel, streams)
+                    cand = near[sel]
+                    if _any(cand):  # a vehicle near its stop line that has the gap commits
+                        go = sel[cand & self._accepts_gap(times)]
+                        c[CCOMMIT, go] = 1.0
+                    moving = on_road[sel]
+                    if _any(moving):
+                        self._update_holds(sel[moving], tuple(t[moving] for t in times))
+            hold = c[CHOLD]
+            uncommitted = c[CCOMMIT] == 0.0
+            if _any(uncommitted):  # the stop line is a standing leader (front stops at the line)
                 # equilibrium d = d*(v=0) = s0 + L/2 puts the front bumper on the line
                 inter_stop = idm_interaction(v, stop + DISTANCE_WANTED - s, 0.0, 0.5 * length)
-                inter_stop *= waiting
+                inter_stop *= uncommitted
                 np.maximum(inter, inter_stop, out=inter)
+            held = np.isfinite(hold) & (c[CCOMMIT] > 0.0)
+            if _any(held):  # a committed vehicle waits before a lane it cannot enter safely
+                d_hold = np.where(held, hold - s + DISTANCE_WANTED + 0.5 * length, 1e9)
+                inter_hold = idm_interaction(v, d_hold, 0.0, 0.5 * length)
+                inter_hold *= held
+                np.maximum(inter, inter_hold, out=inter)
             acc = idm_free(v, v_des)
             acc -= inter
             np.minimum(np.maximum(acc, -ACC_MAX, out=acc), ACC_MAX, out=acc)
             v_new = np.maximum(v + acc * dt, 0.0)
             c[CV] = v_new
+            exit_ = self._j_exit[cj, self.cross_lane]
+            before = s - 0.5 * length < exit_
             c[CS] += v_new * dt
+            self.crossings += int(np.count_nonzero(before & (c[CS] - 0.5 * length >= exit_)))
             c[CCOMMIT, c[CS] + 0.5 * length > stop + 1.0] = 1.0  # overran the line
         self._obstacles = self._crossing_obstacles()
         if self.streaming and self.steps % self.spawn_interval == 0:
             self._stream_crossing()
 
     def _crossing_obstacles(self) -> tuple[np.ndarray, np.ndarray]:
-        """Main-lane obstacles (lane, s) in front of every lane a committed crossing vehicle will still cross."""
+        """Main-lane obstacles (lane, s): each lane band a committed crossing vehicle occupies,
+        or enters within ``crossing_obstacle_lookahead`` seconds, at its pair conflict area.
+
+        Main-road traffic does not yield to crossing vehicles that are waiting or still to come:
+        it only brakes for one that is (about to be) inside its lane.
+        """
         c = self.cross
         if not c.shape[1]:
             return np.zeros(0, dtype=np.int64), np.zeros(0)
@@ -648,23 +830,27 @@ class Traffic:
         if not _any(busy):
             return np.zeros(0, dtype=np.int64), np.zeros(0)
         lanes_out, s_out = [], []
-        half_w = 0.5 * self.geometry.lane_width
         n = self.geometry.lanes
         for j in np.unique(cj[busy]):
             jn = self.geometry.junctions[j]
-            sel = busy & (cj == j)
-            lane_c = cl[sel]
-            sigma = jn.cross_sigma[lane_c]
-            y_c = jn.cross_y0[lane_c] + sigma * c[CS, sel]
-            ext = 0.5 * c[CLEN, sel] * jn.sin + 0.5 * c[CWID, sel] * abs(jn.cos)
-            up = sigma > 0
-            trailing = np.where(up, y_c - ext, y_c + ext)
-            ly = self.lane_y[None, :]
-            blocked = np.where(up[:, None], ly + half_w > trailing[:, None], ly - half_w < trailing[:, None])
-            lanes = _any(blocked, axis=0).nonzero()[0]
+            sel = (busy & (cj == j)).nonzero()[0]
+            s_lo, s_hi = self._lane_intervals(jn, sel)
+            s = c[CS, sel][:, None]
+            reach = s + c[CV, sel][:, None] * self.obstacle_lookahead + 1.0
+            reach = np.minimum(reach, c[CHOLD, sel][:, None])  # not into a lane it waits for
+            inside = (reach > s_lo) & (s < s_hi)
+            lanes = _any(inside, axis=0).nonzero()[0]
             if lanes.size:
+                # main-road traffic stops before the crossing road, not between its lanes ...
                 lanes_out.append(lanes)
                 s_out.append(np.where(lanes < n, jn.lane_conflict_lo[lanes], -jn.lane_conflict_hi[lanes]))
+                # ... and a vehicle already on the crossing road stops before the crossing lane itself
+                rows, pair_lanes = inside.nonzero()
+                lane_c = cl[sel][rows]
+                lo = jn.pair_conflict_lo[lane_c, pair_lanes]
+                hi = jn.pair_conflict_hi[lane_c, pair_lanes]
+                lanes_out.append(pair_lanes)
+                s_out.append(np.where(pair_lanes < n, lo, -hi))
         if not lanes_out:
             return np.zeros(0, dtype=np.int64), np.zeros(0)
         return np.concatenate(lanes_out), np.concatenate(s_out)
@@ -747,6 +933,15 @@ class Traffic:
                 new.append((x, 0.0, v0, v_des, length, width, off))
                 new_lane.append(lane)
                 x_max, v_max = x, v0
+        if new and _any(self.active):
+            # never spawn onto or just before a simulated junction (an emptied lane is refilled
+            # across the whole window at once)
+            xs_new = np.array([row[0] for row in new])
+            keep = np.ones(xs_new.size, dtype=bool)
+            for lo_j, hi_j in self._j_box[self.active]:
+                keep &= (xs_new < lo_j - JUNCTION_WINDOW_MARGIN) | (xs_new > hi_j + JUNCTION_WINDOW_MARGIN)
+            new = [row for row, k in zip(new, keep) if k]
+            new_lane = [lane for lane, k in zip(new_lane, keep) if k]
         if new:
             cols = np.zeros((N_MAIN_FIELDS, len(new)))
             arr = np.array(new).T
@@ -769,10 +964,16 @@ class Traffic:
         self._ego_in_lanes = -self.geometry.half_width <= y <= 0.0
 
     # ------------------------------------------------------------------ views
-    def vehicles(self, mask_x: tuple[float, float] | None = None) -> tuple[np.ndarray, ...]:
+    def vehicles(
+        self, mask_x: tuple[float, float] | None = None, kinds_for_ego_x: float | None = None
+    ) -> tuple[np.ndarray, ...]:
         """(x, y, heading, speed, length, width) of all traffic (optionally with x in a range).
 
         Main-road vehicles come first (``n_main`` of them without a mask), then crossing ones.
+        With ``kinds_for_ego_x`` (the ego's x) two more arrays follow: ``direction`` (+1 / -1
+        for main-road vehicles of the ego's direction / oncoming, 0 for crossing vehicles) and
+        ``pending`` (a crossing vehicle that has not cleared the main road yet, at a junction
+        whose conflict area is not behind the ego).
         """
         m = self.main
         if mask_x is not None:
@@ -784,17 +985,27 @@ class Traffic:
         v_along = mm[V] * mm[DIR]
         out[2] = np.arctan2(mm[VY], v_along)
         out[3] = np.hypot(mm[V], mm[VY])
+        kinds = kinds_for_ego_x is not None
+        direction, pending = mm[DIR], np.zeros(mm.shape[1], dtype=bool)
         c = self.cross
         if c.shape[1]:
             cx = c[CBX] + c[CS] * c[CDX]
+            cj, cl = self.cross_j, self.cross_lane
             if mask_x is not None:
                 csel = (cx > mask_x[0]) & (cx < mask_x[1])
-                if not _any(csel):
-                    return tuple(out)
-                c = c[:, csel]
-                cx = cx[csel]
-            cv = c[_CROSS_VIEW_ROWS]
-            cv[0] = cx
-            cv[1] = c[CBY] + c[CS] * c[CDY]
-            out = np.concatenate([out, cv], axis=1)
+                if _any(csel):
+                    c, cx, cj, cl = c[:, csel], cx[csel], cj[csel], cl[csel]
+                else:
+                    c = None
+            if c is not None:
+                cv = c[_CROSS_VIEW_ROWS]
+                cv[0] = cx
+                cv[1] = c[CBY] + c[CS] * c[CDY]
+                out = np.concatenate([out, cv], axis=1)
+                if kinds:
+                    left = (c[CS] - 0.5 * c[CLEN] < self._j_exit[cj, cl]) & (self._j_box[cj, 1] > kinds_for_ego_x)
+                    direction = np.concatenate([direction, np.zeros(cj.size)])
+                    pending = np.concatenate([pending, left])
+        if kinds:
+            return (*out, direction, pending)
         return tuple(out)
