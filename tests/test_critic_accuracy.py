@@ -69,3 +69,21 @@ def test_gradient_balance_matches_the_actor_step_quantities():
         from sb3_dsach import DSAC
 
         gradient_balance(DSAC("MlpPolicy", "multilane-v0", buffer_size=100), obs)
+
+
+def test_cost_values_are_reported_in_env_units():
+    """A DSACH whose cost critics learn c / c_max is scored in the env's cost units."""
+    import gymnasium as gym
+
+    from sb3_dsach import DSACH
+    from sb3_dsach.workflow.critic_accuracy import _values
+
+    env = gym.make("multilane-v0")
+    model = DSACH("MlpPolicy", env, policy_kwargs={"net_arch": [16]}, seed=0)
+    obs, _ = env.reset(seed=0)
+    action = np.zeros(2, dtype=np.float32)
+    model.cost_scale = 0.0
+    _, raw = _values(model, obs, action)
+    model.cost_scale = 400.0  # the largest cost collected: an out-of-area penalty
+    _, scaled = _values(model, obs, action)
+    assert model.normalize_cost and scaled == pytest.approx(400.0 * raw, rel=1e-6)

@@ -71,7 +71,9 @@ def _values(model: Any, obs: np.ndarray, action: np.ndarray) -> tuple[float, flo
         act_t = th.as_tensor(policy.scale_action(action), device=policy.device, dtype=th.float32).reshape(1, -1)
         q_r = float(policy.reward_value(obs_t, act_t).item())
         q_c = float(policy.cost_value(obs_t, act_t).item()) if hasattr(policy, "cost_value") else math.nan
-    return q_r, q_c
+    # a DSACH with normalize_cost learns Q_c in units of the largest cost seen: back to env units
+    unit = model.cost_value_unit() if hasattr(model, "cost_value_unit") else 1.0
+    return q_r, q_c * unit
 
 
 def critic_accuracy(
