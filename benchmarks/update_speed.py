@@ -4,7 +4,8 @@ All models use the same networks (actor and critics ``[256, 256, 256]`` with GEL
 batch 256, Pendulum-v1 (with a cost in ``info``), a buffer pre-filled with 2,000
 random transitions. One "gradient step" is one iteration of ``train()``: SAC updates
 critic and actor every step; DSAC/DSACH update the critics every step and the actor,
-temperature and targets every ``policy_delay = 2`` steps (their defaults). DSACH with
+temperature and targets every ``policy_delay = 2`` steps (the paper's value; DSAC's default,
+set explicitly for DSACH, whose default for a user's env is 1). DSACH with
 ``policy_delay=1`` is reported too, to show the per-step cost of the harmonic actor step.
 
 The models are timed in interleaved rounds (SAC, DSAC, DSACH, ... repeated) and the
@@ -47,7 +48,7 @@ def build(name: str, batch_size: int, fill: int):
     elif name == "DSAC":
         model = DSAC("MlpPolicy", env, **common)
     elif name == "DSACH":
-        model = DSACH("MlpPolicy", env, **common)
+        model = DSACH("MlpPolicy", env, policy_delay=2, **common)
     elif name == "DSACH (policy_delay=1)":
         model = DSACH("MlpPolicy", env, policy_delay=1, **common)
     else:
