@@ -48,6 +48,7 @@ CONFIGS = (
     "dsach_cost_sac_rates",
 )
 SAC_RATES = dict(learning_rate=3e-4, actor_learning_rate=3e-4, alpha_learning_rate=3e-4, policy_delay=1)
+PAPER_RATES = dict(learning_rate=1e-4, actor_learning_rate=3e-4, alpha_learning_rate=3e-4, policy_delay=2)
 COMMON = dict(
     learning_starts=100, batch_size=256, train_freq=1, gradient_steps=1, buffer_size=1_000_000, device="cpu"
 )
@@ -82,10 +83,13 @@ def make_model(config: str, env, seed: int, net_arch: list[int] | None = None):
         return DSAC("MlpPolicy", env, learning_rate=3e-4, **kwargs)
     if config == "dsac_sac_rates":  # SAC's update budget: lr 3e-4 everywhere, actor/alpha/targets every step
         return DSAC("MlpPolicy", env, **SAC_RATES, **kwargs)
+    # DSACH as it was when these results were recorded: the paper's values, raw costs, no budget
+    # (its constructor defaults changed with issue 13, see benchmarks/user_env_defaults.py)
+    paper_cost = dict(cost_budget=None, normalize_cost=False)
     if config in ("dsach_cost0", "dsach_cost"):
-        return DSACH("MlpPolicy", env, **kwargs)
+        return DSACH("MlpPolicy", env, **PAPER_RATES, **paper_cost, **kwargs)
     if config in ("dsach_cost0_sac_rates", "dsach_cost_sac_rates"):
-        return DSACH("MlpPolicy", env, **SAC_RATES, **kwargs)
+        return DSACH("MlpPolicy", env, **SAC_RATES, **paper_cost, **kwargs)
     raise ValueError(f"unknown config {config!r}, expected one of {CONFIGS}")
 
 
