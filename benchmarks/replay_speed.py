@@ -95,7 +95,9 @@ def main() -> None:
 
     models = {}
     for name, cls in (("CostReplayBuffer", CostReplayBuffer), ("HierarchicalPrioritized", HierarchicalPrioritizedReplayBuffer)):
-        model = DSACH("MlpPolicy", env, buffer_size=100_000, replay_buffer_class=cls, seed=0, device="cpu")
+        model = DSACH(  # the paper's actor schedule (policy_delay 2), as when the docs' table was measured
+            "MlpPolicy", env, buffer_size=100_000, replay_buffer_class=cls, policy_delay=2, seed=0, device="cpu"
+        )
         model.replay_buffer = filled(cls, 100_000, obs_space, act_space)
         model._setup_learn(1)
         model.train(2, 256)  # warm-up
