@@ -32,6 +32,7 @@ from sb3_dsach.envs.scripted import IDMDriver, make_scripted_driver
 from sb3_dsach.workflow.evaluation import (
     HELD_OUT_SEED_BASE,
     VALIDATION_SEED_BASE,
+    episode_outcome,
     evaluation_config,
     held_out_seeds,
 )
@@ -85,14 +86,8 @@ def run(name: str, episodes: int, driver_kwargs: dict, overrides: dict, seed_bas
             lateral.append(abs(u.state[1] - u.geometry.lane_centre(driver.lane)))
             if terminated or truncated:
                 break
-        if info["crashed"]:
-            outcome = "collision"
-        elif info["out_of_area"]:
-            outcome = "out_of_area"
-        elif info["arrived"]:
-            outcome = "arrival"
-        else:
-            outcome = "timeout"
+        last = {**info, "truncated": truncated, "episode": len(per_episode), "seed": seed, "step": ep_steps}
+        outcome = episode_outcome(last)
         outcomes[outcome] += 1
         steps += ep_steps
         cost += ep_cost

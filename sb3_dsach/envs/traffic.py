@@ -768,7 +768,9 @@ class Traffic:
             # vehicle or none)
             near = uncommitted & (front >= stop - COMMIT_DISTANCE)
             near &= ~self._cross_lead_ok | ~uncommitted[lead]
-            on_road = (~uncommitted) & (s - 0.5 * length < self._j_exit[cj, self.cross_lane])
+            exit_s = self._j_exit[cj, self.cross_lane]
+            not_cleared = s - 0.5 * length < exit_s  # the rear has not left the main road yet
+            on_road = ~uncommitted & not_cleared
             decide = self.steps % JUNCTION_DECISION_STEPS == 0
             if decide and (_any(near) or _any(on_road)):
                 for j in np.unique(cj[near | on_road]):
@@ -806,10 +808,8 @@ class Traffic:
             np.minimum(np.maximum(acc, -ACC_MAX, out=acc), ACC_MAX, out=acc)
             v_new = np.maximum(v + acc * dt, 0.0)
             c[CV] = v_new
-            exit_ = self._j_exit[cj, self.cross_lane]
-            before = s - 0.5 * length < exit_
             c[CS] += v_new * dt
-            self.crossings += int(np.count_nonzero(before & (c[CS] - 0.5 * length >= exit_)))
+            self.crossings += int(np.count_nonzero(not_cleared & (c[CS] - 0.5 * length >= exit_s)))
             c[CCOMMIT, c[CS] + 0.5 * length > stop + 1.0] = 1.0  # overran the line
         self._obstacles = self._crossing_obstacles()
         if self.streaming and self.steps % self.spawn_interval == 0:
