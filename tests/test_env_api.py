@@ -303,3 +303,17 @@ def test_traffic_does_not_run_into_itself():
     assert main_cross == 0
     assert env.traffic.crossings >= 10  # ... although crossing vehicles do cross
     assert main_main <= steps * 0.02  # rare side scrapes at the end of aborted lane changes at most
+
+
+def test_junction_conflict_areas_follow_the_vehicle_size_config():
+    """The crossing strips' conflict areas are as wide as the widest, most offset crossing vehicle."""
+    cfg = {"junction_angle_range": [80.0, 80.0]}
+    base = gym.make("multilane-v0", config=cfg).unwrapped
+    base.reset(seed=0)
+    wide = gym.make("multilane-v0", config={**cfg, "lateral_offset_range": [-0.5, 0.5], "vehicle_width_range": [1.8, 2.4]}).unwrapped
+    wide.reset(seed=0)
+    jb, jw = base.geometry.junctions[0], wide.geometry.junctions[0]
+    assert (jb.max_width, jb.max_offset) == (2.1, 0.3) and (jw.max_width, jw.max_offset) == (2.4, 0.5)
+    widen = (0.15 + 0.2) / jb.sin  # half the extra width plus the extra offset, along the main road
+    assert np.allclose(jb.pair_conflict_lo - jw.pair_conflict_lo, widen)
+    assert np.allclose(jw.pair_conflict_hi - jb.pair_conflict_hi, widen)

@@ -132,6 +132,8 @@ class MultiLaneEnv(AbstractEnv):
             tuple(cfg["junction_angle_range"]),
             w,
             lanes,
+            max_width=float(cfg["vehicle_width_range"][1]),
+            max_offset=max(abs(float(o)) for o in cfg["lateral_offset_range"]),
         )
         self.geometry = RoadGeometry(w, lanes, 0.0, float(cfg["route_length"]), junctions)
         self.traffic = Traffic(self.geometry, cfg, rng)

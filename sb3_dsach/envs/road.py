@@ -134,15 +134,23 @@ def draw_junctions(
     angle_range_deg: tuple[float, float],
     lane_width: float,
     lanes: int,
+    max_width: float = 2.1,
+    max_offset: float = 0.3,
 ) -> list[Junction]:
-    """Junction positions (first one, then spacings) and U[angle range] crossing angles."""
+    """Junction positions (first one, then spacings) and U[angle range] crossing angles.
+
+    ``max_width`` / ``max_offset``: the widest crossing vehicle and its largest lateral offset
+    from the lane centre (the env passes its ``vehicle_width_range`` and ``lateral_offset_range``).
+    """
     junctions = []
     x = x_start + rng.uniform(*first_range)
     for k in range(count):
         if k > 0:
             x += rng.uniform(*spacing_range)
         theta = math.radians(rng.uniform(*angle_range_deg))
-        junctions.append(Junction(x=x, theta=theta, lane_width=lane_width, lanes=lanes))
+        junctions.append(
+            Junction(x=x, theta=theta, lane_width=lane_width, lanes=lanes, max_width=max_width, max_offset=max_offset)
+        )
     return junctions
 
 
