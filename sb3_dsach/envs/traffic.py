@@ -1003,9 +1003,9 @@ class Traffic:
                 cv[1] = c[CBY] + c[CS] * c[CDY]
                 out = np.concatenate([out, cv], axis=1)
                 if kinds:
-                    left = (c[CS] - 0.5 * c[CLEN] < self._j_exit[cj, cl]) & (self._j_box[cj, 1] > kinds_for_ego_x)
+                    to_cross = (c[CS] - 0.5 * c[CLEN] < self._j_exit[cj, cl]) & (self._j_box[cj, 1] > kinds_for_ego_x)
                     direction = np.concatenate([direction, np.zeros(cj.size)])
-                    pending = np.concatenate([pending, left])
+                    pending = np.concatenate([pending, to_cross])
         if kinds:
             return (*out, direction, pending)
         return tuple(out)
