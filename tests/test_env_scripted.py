@@ -193,3 +193,12 @@ def test_evaluate_cli_rejects_a_bad_scripted_name(tmp_path, capsys):
     assert main(["evaluate", "--scripted", "idn", "--episodes", "1", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "idn" in err and len(err.strip().splitlines()) == 1
+
+
+def test_evaluate_cli_rejects_a_model_beside_scripted(tmp_path, capsys):
+    from sb3_dsach.workflow.evaluation.command import main
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--scripted", "idm", "--pretrained", "--episodes", "1", "--out", str(tmp_path)])
+    assert exit_info.value.code == 2
+    assert "exactly one" in capsys.readouterr().err
