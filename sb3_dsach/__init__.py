@@ -26,14 +26,17 @@ _LAZY = {
     "DSAC": "sb3_dsach.dsac.dsac",
     "DSACH": "sb3_dsach.dsach.dsach",
     "DSACLag": "sb3_dsach.dsaclag.dsaclag",
+    "MultiLaneVecEnv": "sb3_dsach.envs.vec_env",
+    "make_multilane_vec_env": "sb3_dsach.envs.vec_env",
 }
 
-__all__ = ["DSAC", "DSACH", "DSACLag", "__version__", "register_envs"]
+__all__ = ["DSAC", "DSACH", "DSACLag", "MultiLaneVecEnv", "__version__", "make_multilane_vec_env", "register_envs"]
 
 if TYPE_CHECKING:  # pragma: no cover
     from sb3_dsach.dsac.dsac import DSAC
     from sb3_dsach.dsach.dsach import DSACH
     from sb3_dsach.dsaclag.dsaclag import DSACLag
+    from sb3_dsach.envs.vec_env import MultiLaneVecEnv, make_multilane_vec_env
 
 
 def __getattr__(name: str) -> Any:

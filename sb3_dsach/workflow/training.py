@@ -258,9 +258,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--vec-env",
-        default="dummy",
-        choices=["dummy", "subproc"],
-        help="VecEnv type for n_envs > 1 (default: %(default)s)",
+        default="auto",
+        choices=["auto", "batched", "dummy", "subproc"],
+        help="VecEnv type: batched = sb3_dsach.MultiLaneVecEnv (multilane-v0 only, all scenes in one numpy "
+        "pass), dummy / subproc = SB3's; auto: batched for multilane-v0 with n_envs > 1 and no env_wrapper, "
+        "else dummy (default: %(default)s)",
     )
     parser.add_argument("--device", default="auto", help="torch device (default: %(default)s)")
     parser.add_argument(
@@ -276,12 +278,36 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def resolve_vec_env(vec_env: str, env_id: str, setup: TrainingSetup) -> str:
+    """``--vec-env auto`` -> ``batched`` for multilane-v0 with several scenes and no wrapper, else ``dummy``."""
+    is_multilane = env_id in ("multilane-v0", "sb3_dsach:multilane-v0")
+    if vec_env == "auto":
+        return "batched" if is_multilane and setup.n_envs > 1 and setup.env_wrapper is None else "dummy"
+    if vec_env == "batched":
+        if not is_multilane:
+            raise ValueError(f"--vec-env batched steps multilane-v0 scenes only, got env {env_id!r}")
+        if setup.env_wrapper is not None:
+            raise ValueError("--vec-env batched cannot apply an env_wrapper (gym wrappers wrap single envs)")
+    return vec_env
+
+
 def _make_vec_env(
     env_id: str, setup: TrainingSetup, seed: int, monitor_dir: str | None, vec_env: str, append: bool
 ):
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
+    vec_env = resolve_vec_env(vec_env, env_id, setup)
+    if vec_env == "batched":
+        from sb3_dsach.envs.vec_env import make_multilane_vec_env
+
+        kwargs = dict(setup.env_kwargs)
+        config = kwargs.pop("config", None)
+        if kwargs:
+            raise ValueError(f"env_kwargs {sorted(kwargs)} are not options of MultiLaneVecEnv (only 'config')")
+        return make_multilane_vec_env(
+            setup.n_envs, seed=seed, config=config, monitor_dir=monitor_dir, monitor_override_existing=not append
+        )
     spec = gym.spec(env_id)
 
     def make_env(**kwargs: Any) -> gym.Env:  # the spec travels to subprocesses, the registry need not

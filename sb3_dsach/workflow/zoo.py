@@ -17,6 +17,10 @@ Additions, all on ``train`` only:
 ``--resume [RUN_DIR]``    continue the latest run of this algo/env in ``-f`` (or RUN_DIR) from its
                           last valid checkpoint: step counter, replay buffer and optimiser states
                           continue, ``-n`` stays the *total* budget
+``--multilane-vec-env``   ``auto`` (default): a multilane-v0 training env with ``n_envs > 1`` is one
+                          :class:`sb3_dsach.envs.vec_env.MultiLaneVecEnv` (all scenes in one numpy
+                          pass) instead of rl-zoo3's ``DummyVecEnv``; ``on`` also for ``n_envs = 1``;
+                          ``off``: rl-zoo3's ``--vec-env``
 
 ``enjoy`` and ``record_video`` load DSAC/DSACH models with a 1-transition replay buffer
 (rl-zoo3 does this only for the algorithms in its own hard-coded list).
@@ -145,6 +149,14 @@ def _extra_train_parser() -> argparse.ArgumentParser:
         help="continue the latest run of --algo/--env in -f (or RUN_DIR) from its last valid checkpoint; "
         "-n is the total budget",
     )
+    group.add_argument(
+        "--multilane-vec-env",
+        dest="vec_env",
+        choices=["auto", "on", "off"],
+        default="auto",
+        help="multilane-v0 training envs as one sb3_dsach MultiLaneVecEnv (all scenes in one numpy pass): "
+        "auto = when n_envs > 1 (the bundled configs: 20), off = rl-zoo3's --vec-env (default auto)",
+    )
     return parser
 
 
@@ -217,6 +229,47 @@ def _resume_dir(log_folder: str, algo: str, env_id: str, resume: str) -> Path:
     return run_dir
 
 
+MULTILANE_IDS = ("multilane-v0", "sb3_dsach:multilane-v0")
+
+
+def _use_batched(manager: Any, n_envs: int, eval_env: bool, vec_env: str) -> bool:
+    """``--multilane-vec-env``: auto = the batched scenes for multilane-v0 training envs with n_envs > 1."""
+    if vec_env == "off" or eval_env or manager.env_name.gym_id not in MULTILANE_IDS:
+        return False
+    if manager.env_wrapper is not None:
+        if vec_env == "on":
+            raise ValueError("--multilane-vec-env on cannot apply an env_wrapper (gym wrappers wrap single envs)")
+        return False
+    return n_envs > 1 or vec_env == "on"
+
+
+@contextlib.contextmanager
+def _batched_make_vec_env(env_kwargs: dict[str, Any] | None, monitor_kwargs: dict[str, Any]) -> Iterator[None]:
+    """rl-zoo3's ``make_vec_env`` call replaced by :func:`sb3_dsach.envs.vec_env.make_multilane_vec_env`."""
+    from sb3_dsach.envs.vec_env import make_multilane_vec_env
+
+    kwargs = dict(env_kwargs or {})
+    config = kwargs.pop("config", None)
+    if kwargs:
+        raise ValueError(f"env_kwargs {sorted(kwargs)} are not options of MultiLaneVecEnv (only 'config')")
+
+    def make(env_id: Any, n_envs: int = 1, seed: int | None = None, monitor_dir: str | None = None, **_: Any):
+        return make_multilane_vec_env(
+            n_envs,
+            seed=seed,
+            config=config,
+            monitor_dir=monitor_dir,
+            monitor_override_existing=monitor_kwargs.get("override_existing", True),
+        )
+
+    original = rl_zoo3.exp_manager.make_vec_env
+    rl_zoo3.exp_manager.make_vec_env = make
+    try:
+        yield
+    finally:
+        rl_zoo3.exp_manager.make_vec_env = original
+
+
 def _make_experiment_manager(base: type, extra: argparse.Namespace) -> type:
     """rl-zoo3's ExperimentManager plus atomic checkpoints and resume."""
 
@@ -249,7 +302,12 @@ def _make_experiment_manager(base: type, extra: argparse.Namespace) -> type:
             if self.resume_info is not None:
                 # Append to the run's monitor files instead of overwriting them.
                 self.monitor_kwargs = {**self.monitor_kwargs, "override_existing": False}
-            return super().create_envs(n_envs, eval_env=eval_env, no_log=no_log)
+            if not _use_batched(self, n_envs, eval_env, extra.vec_env):
+                return super().create_envs(n_envs, eval_env=eval_env, no_log=no_log)
+            # multilane-v0 with several scenes: all of them in one MultiLaneVecEnv (one numpy pass);
+            # rl-zoo3's own wrapping (VecNormalize, frame stacks) still applies
+            with _batched_make_vec_env(self.env_kwargs, self.monitor_kwargs):
+                return super().create_envs(n_envs, eval_env=eval_env, no_log=no_log)
 
         def create_callbacks(self) -> None:
             super().create_callbacks()

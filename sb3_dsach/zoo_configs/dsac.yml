@@ -10,7 +10,8 @@ multilane-v0:
   # rl-zoo3 counts environment steps, so n_timesteps = 4e6 reproduces the paper's budget.
   n_timesteps: !!float 4e6
   policy: 'MlpPolicy'
-  train_freq: 20                     # paper: 20 env steps collected per iteration
+  n_envs: 20                         # paper: a sample batch of 20 env steps per iteration (MultiLaneVecEnv, one numpy pass)
+  train_freq: 1                      # one collection of the 20 scenes per iteration
   gradient_steps: 1                  # paper: one gradient step per iteration
   batch_size: 256                    # paper: replay batch size
   learning_rate: !!float 1e-4        # paper eta_2: critic learning rate (reward critics)

@@ -15,7 +15,8 @@ multilane-v0:
   cost_limit: 100.0
   lagrangian_method: 'dual'          # projected gradient ascent on (mean episode cost - cost_limit)
   lagrangian_lr: 0.005               # a violation of 100 raises lambda_L by 0.5 per update
-  train_freq: 20
+  n_envs: 20                         # paper: a sample batch of 20 env steps per iteration (MultiLaneVecEnv, one numpy pass)
+  train_freq: 1                      # one collection of the 20 scenes per iteration
   gradient_steps: 1
   batch_size: 256
   learning_rate: !!float 1e-4        # critics (reward and cost)

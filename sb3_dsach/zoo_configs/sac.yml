@@ -7,7 +7,8 @@ multilane-v0:
   # 2e5 paper iterations x 20 env steps per iteration = 4e6 environment steps.
   n_timesteps: !!float 4e6
   policy: 'MlpPolicy'
-  train_freq: 20                     # 20 env steps per gradient step, as DSAC-H's paper
+  n_envs: 20                         # paper: a sample batch of 20 env steps per iteration (MultiLaneVecEnv, one numpy pass)
+  train_freq: 1                      # one collection of the 20 scenes per iteration
   gradient_steps: 1
   batch_size: 256
   learning_rate: !!float 3e-4        # SB3 SAC's default; shared by actor, critics and alpha
