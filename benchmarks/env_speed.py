@@ -5,6 +5,10 @@ policy_frequency = 10`` and ``vehicles_count`` = the mean number of traffic vehi
 multilane-v0 simulated in the same scene (``env.unwrapped.n_vehicles``). Both run random
 actions (uniform, drawn beforehand) from a fixed seed, single process, resets included.
 
+Batched scenes: ``MultiLaneVecEnv`` with ``--vec-envs`` (20) default scenes, random actions,
+auto-resets included, against the single env's steps/s of the default scene in the same run
+(bars: >= 20,000 env steps/s and >= 5x the single env).
+
 Scenes: the default config (training scene), a dense one (``traffic_density_scale`` 1.4,
 flows U[1000, 1200] veh/h), and the default traffic on a 500 m and a 12 km route (20
 junctions) to show that the cost per step does not grow with the route length.
@@ -69,6 +73,35 @@ def run(env: gym.Env, steps: int, seed: int) -> dict:
     }
 
 
+def run_batched(n_envs: int, vec_steps: int, seed: int) -> dict:
+    """Env steps/s of ``MultiLaneVecEnv(n_envs)`` over ``vec_steps`` random-action steps (auto-resets included)."""
+    from sb3_dsach.envs.vec_env import MultiLaneVecEnv
+
+    env = MultiLaneVecEnv(n_envs)
+    env.seed(seed)
+    env.reset()
+    low, high = env.action_space.low, env.action_space.high
+    actions = np.random.default_rng(seed).uniform(low, high, size=(vec_steps, n_envs, *low.shape))
+    resets = 0
+    start, cpu_start = time.perf_counter(), time.process_time()
+    for k in range(vec_steps):
+        _, _, dones, _ = env.step(actions[k])
+        resets += int(dones.sum())
+    elapsed = time.perf_counter() - start
+    cpu = time.process_time() - cpu_start
+    env.close()
+    steps = vec_steps * n_envs
+    return {
+        "n_envs": n_envs,
+        "steps": steps,
+        "seconds": elapsed,
+        "steps_per_s": steps / elapsed,
+        "cpu_seconds": cpu,
+        "cpu_steps_per_s": steps / cpu,
+        "resets": resets,
+    }
+
+
 def highway_yardstick(vehicles: int, steps: int, seed: int) -> dict:
     import highway_env  # noqa: F401  (registers highway-v0)
 
@@ -123,14 +156,43 @@ def update_docs(results: dict, path: Path) -> None:
         "(traffic exists only in the streaming window, so the cost per step is flat).",
         "",
     ]
-    section = "\n".join(lines)
     text = path.read_text() if path.exists() else "# Benchmarks\n\n## Algorithms\n\n## Environment\n"
-    pattern = re.compile(r"^## Environment\n.*?(?=^## |\Z)", re.S | re.M)
-    if pattern.search(text):
-        text = pattern.sub(section + "\n", text)
-    else:
-        text = text.rstrip("\n") + "\n\n" + section + "\n"
+    text = _replace_section(text, "## Environment", "\n".join(lines))
+    vec = results.get("batched")
+    if vec:
+        single = rows["default"]["multilane"]
+        vec_lines = [
+            "## Batched scenes",
+            "",
+            f"`MultiLaneVecEnv({vec['n_envs']})` (`sb3_dsach.make_multilane_vec_env`): all scenes' traffic in one set "
+            "of arrays, one numpy pass per step; random actions, auto-resets included, measured in the same run "
+            f"as the single env above (`{results['command']}`).",
+            "",
+            "| env | env steps/s (wall / CPU) | x single env (wall / CPU) |",
+            "|---|---|---|",
+            f"| single `multilane-v0`, default scene | {single['steps_per_s']:.0f} / {single['cpu_steps_per_s']:.0f} "
+            "| 1.0x / 1.0x |",
+            f"| `MultiLaneVecEnv({vec['n_envs']})` | {vec['steps_per_s']:.0f} / {vec['cpu_steps_per_s']:.0f} "
+            f"| {vec['ratio']:.1f}x / {vec['cpu_ratio']:.1f}x |",
+            "",
+            "Bars (issue 10): >= 20,000 env steps/s with 20 scenes and >= 5x the single env.",
+            "",
+        ]
+        text = _replace_section(text, "## Batched scenes", "\n".join(vec_lines), after="## Environment")
     path.write_text(text)
+
+
+def _replace_section(text: str, header: str, section: str, after: str | None = None) -> str:
+    """Replace the section ``header`` (up to the next ``## ``); a missing one goes after ``after`` (or at the end)."""
+    pattern = re.compile(rf"^{re.escape(header)}\n.*?(?=^## |\Z)", re.S | re.M)
+    if pattern.search(text):
+        return pattern.sub(lambda _: section + "\n", text)
+    if after is not None:
+        anchor = re.compile(rf"^{re.escape(after)}\n.*?(?=^## |\Z)", re.S | re.M)
+        match = anchor.search(text)
+        if match:
+            return text[: match.end()] + section + "\n" + text[match.end() :]
+    return text.rstrip("\n") + "\n\n" + section + "\n"
 
 
 def main() -> None:
@@ -140,6 +202,8 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=5000, help="multilane-v0 steps per scene")
     parser.add_argument("--yardstick-steps", type=int, default=300, help="highway-v0 steps per scene")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--vec-envs", type=int, default=20, help="scenes of the MultiLaneVecEnv run (0: skip it)")
+    parser.add_argument("--vec-steps", type=int, default=1000, help="MultiLaneVecEnv steps (x vec-envs env steps)")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "env_speed.json")
     parser.add_argument(
         "--update-docs", action="store_true", help="rewrite the Environment section of docs/benchmarks.md"
@@ -174,6 +238,18 @@ def main() -> None:
             f"{name:11s} multilane-v0: {ml['steps_per_s']:7.0f} steps/s (CPU time {ml['cpu_steps_per_s']:.0f}; "
             f"{ml['mean_vehicles']:.0f} vehicles, "
             f"{ml['resets']} resets){hw_txt}",
+            flush=True,
+        )
+    if args.vec_envs > 0:
+        vec = run_batched(args.vec_envs, args.vec_steps, args.seed)
+        single = results["scenes"]["default"]["multilane"]
+        vec["ratio"] = vec["steps_per_s"] / single["steps_per_s"]
+        vec["cpu_ratio"] = vec["cpu_steps_per_s"] / single["cpu_steps_per_s"]
+        results["batched"] = vec
+        print(
+            f"MultiLaneVecEnv({vec['n_envs']}): {vec['steps_per_s']:7.0f} env steps/s (CPU time "
+            f"{vec['cpu_steps_per_s']:.0f}; {vec['resets']} resets): {vec['ratio']:.1f}x the single env "
+            f"(CPU time {vec['cpu_ratio']:.1f}x)",
             flush=True,
         )
     results["route_length_ratio"] = (

@@ -207,15 +207,19 @@ def test_every_pendulum_config_builds_its_algorithm(algo):
 
 @pytest.mark.parametrize("algo", ["dsach", "dsac", "dsaclag", "sac"])
 def test_every_multilane_config_builds_its_algorithm_with_the_papers_update_ratio(algo):
-    import gymnasium as gym
 
+    from sb3_dsach import make_multilane_vec_env
     from sb3_dsach.replay.prioritized import HierarchicalPrioritizedReplayBuffer
     from sb3_dsach.workflow.registry import algorithm_class
 
     setup = prepare_hyperparams(read_hyperparams(CONFIG_DIR / f"{algo}.yml", "multilane-v0"))
     assert setup.n_timesteps == 4_000_000 and setup.env_kwargs == {}
-    model = algorithm_class(algo)(env=gym.make("multilane-v0"), device="cpu", **{**setup.algo_kwargs, "buffer_size": 10})
-    assert (model.train_freq.frequency, model.gradient_steps, model.batch_size) == (20, 1, 256)
+    # one gradient step per sample batch of 20 env steps (20 scenes x train_freq 1)
+    assert setup.n_envs == 20
+    env = make_multilane_vec_env(setup.n_envs, seed=0)
+    model = algorithm_class(algo)(env=env, device="cpu", **{**setup.algo_kwargs, "buffer_size": 40})
+    assert (model.train_freq.frequency, model.gradient_steps, model.batch_size) == (1, 1, 256)
+    assert model.n_envs * model.train_freq.frequency == 20
     if algo != "sac":
         assert isinstance(model.replay_buffer, HierarchicalPrioritizedReplayBuffer)
     if algo == "dsaclag":
@@ -228,7 +232,8 @@ def test_paper_config_maps_to_constructor_arguments():
     setup = prepare_hyperparams(read_hyperparams(CONFIG_DIR / "dsach.yml", "multilane-v0"))
     assert setup.n_timesteps == 4_000_000  # 2e5 iterations x 20 env steps
     kwargs = setup.algo_kwargs
-    assert (kwargs["train_freq"], kwargs["gradient_steps"], kwargs["batch_size"]) == (20, 1, 256)
+    assert setup.n_envs == 20  # the paper's sample batch: 20 scenes, one gradient step per collection
+    assert (kwargs["train_freq"], kwargs["gradient_steps"], kwargs["batch_size"]) == (1, 1, 256)
     assert (kwargs["learning_rate"], kwargs["actor_learning_rate"], kwargs["alpha_learning_rate"]) == (
         1e-4,
         3e-4,

@@ -271,7 +271,8 @@ def test_two_processes_share_one_optuna_study(tmp_path):
 
 
 def test_multilane_paper_config_through_rl_zoo3(tmp_path):
-    """The multilane-v0 entry as written (hierarchical prioritized replay, 256x3 GELU, train_freq 20)."""
+    """The multilane-v0 entry as written (hierarchical prioritized replay, 256x3 GELU, 20 scenes in one
+    MultiLaneVecEnv, train_freq 1)."""
     args = [
         "train",
         "--algo",
@@ -306,7 +307,10 @@ def test_multilane_paper_config_through_rl_zoo3(tmp_path):
     model = DSACH.load(
         tmp_path / "logs" / "dsach" / "multilane-v0_1" / "multilane-v0.zip", device="cpu", buffer_size=1
     )
-    assert model.num_timesteps == 160 and model.train_freq.frequency == 20
+    assert model.num_timesteps == 160 and model.train_freq.frequency == 1 and model.n_envs == 20
+    # the bridge stepped the 20 scenes as one MultiLaneVecEnv: one episode log, not one per DummyVecEnv env
+    run_dir = tmp_path / "logs" / "dsach" / "multilane-v0_1"
+    assert sorted(p.name for p in run_dir.glob("*.monitor.csv")) == ["0.monitor.csv"]
     assert model.replay_buffer_class is HierarchicalPrioritizedReplayBuffer
     enjoyed = _zoo(
         "enjoy",
