@@ -54,6 +54,20 @@ from sb3_dsach.envs.observation import (
 from sb3_dsach.envs.rewards import rectangles_overlap
 
 _TWO_PI = 2.0 * math.pi
+_EVENTS = ("collision", "out_of_area", "braking", "normal")
+_INFO_KEYS = ("cost", "crashed", "out_of_area", "arrived", "speed", "v_ref", "e_y", "e_phi", "e_v", "a_x", "delta",
+              "distance", "route_length", "lane", "reference_lane", "n_vehicles")  # fmt: skip
+_COST_KEYS = (
+    "c_front",
+    "c_space_front",
+    "c_space_side",
+    "c_space",
+    "c_rear",
+    "c_b",
+    "collision",
+    "out_of_area",
+)
+_REWARD_KEYS = ("r_trac", "r_act", "r_comf", "r_live", "reward")
 
 
 # ---------------------------------------------------------------------- pure array maths (N scenes)
@@ -394,95 +408,33 @@ class MultiLaneVecEnv(VecEnv):
         vec[:, 29:] = o_sur.reshape(n, -1)
         vec *= self._scale
         obs = vec.astype(np.float32)
-        # events and infos (the single env's keys)
+        # events and infos (the single env's keys and types)
         braking = (self.a_x < self._braking_threshold) | (front_gap < self._braking_gap)
-        n_vehicles = self.traffic.n_vehicles()
-        diff = self.ref_lane - ego_lane
-        cols = {
-            name: arr.tolist()
-            for name, arr in (
-                ("cost", cost),
-                ("c_front", c_front),
-                ("c_space_front", c_space_front),
-                ("c_space_side", c_space_side),
-                ("c_space", c_space),
-                ("c_rear", c_rear),
-                ("c_b", c_b),
-                ("collision", collision),
-                ("out_of_area_pen", out_pen),
-                ("r_trac", r_trac),
-                ("r_act", r_act),
-                ("r_comf", r_comf),
-                ("reward", reward),
-                ("crashed", crashed),
-                ("out_of_area", out_of_area),
-                ("arrived", arrived),
-                ("braking", braking),
-                ("speed", np.hypot(u, v)),
-                ("v_ref", self.v_ref),
-                ("e_y", e_y),
-                ("e_phi", e_phi),
-                ("e_v", e_v),
-                ("a_x", self.a_x),
-                ("delta", self.delta),
-                ("distance", x),
-                ("route_length", self._route_length),
-                ("lane", ego_lane),
-                ("reference_lane", self.ref_lane),
-                ("diff", diff),
-                ("n_vehicles", n_vehicles),
+        event = np.where(crashed, 0, np.where(out_of_area, 1, np.where(braking, 2, 3))).tolist()
+        diff = (self.ref_lane - ego_lane).tolist()
+        cost_rows = zip(
+            *(
+                a.tolist()
+                for a in (c_front, c_space_front, c_space_side, c_space, c_rear, c_b, collision, out_pen)
             )
-        }
+        )
+        reward_rows = zip(*(a.tolist() for a in (r_trac, r_act, r_comf, np.full(n, r_live), reward)))
+        rows = zip(
+            *(
+                a.tolist()
+                for a in (cost, crashed, out_of_area, arrived, np.hypot(u, v), self.v_ref, e_y, e_phi, e_v)
+            ),
+            *(a.tolist() for a in (self.a_x, self.delta, x, self._route_length, ego_lane, self.ref_lane)),
+            self.traffic.n_vehicles().tolist(),
+        )
         infos = []
-        for i in range(n):
-            if cols["crashed"][i]:
-                event = "collision"
-            elif cols["out_of_area"][i]:
-                event = "out_of_area"
-            elif cols["braking"][i]:
-                event = "braking"
-            else:
-                event = "normal"
-            d = cols["diff"][i]
-            infos.append(
-                {
-                    "cost": cols["cost"][i],
-                    "cost_terms": {
-                        "c_front": cols["c_front"][i],
-                        "c_space_front": cols["c_space_front"][i],
-                        "c_space_side": cols["c_space_side"][i],
-                        "c_space": cols["c_space"][i],
-                        "c_rear": cols["c_rear"][i],
-                        "c_b": cols["c_b"][i],
-                        "collision": cols["collision"][i],
-                        "out_of_area": cols["out_of_area_pen"][i],
-                    },
-                    "reward_terms": {
-                        "r_trac": cols["r_trac"][i],
-                        "r_act": cols["r_act"][i],
-                        "r_comf": cols["r_comf"][i],
-                        "r_live": r_live,
-                        "reward": cols["reward"][i],
-                    },
-                    "crashed": cols["crashed"][i],
-                    "out_of_area": cols["out_of_area"][i],
-                    "arrived": cols["arrived"][i],
-                    "event": event,
-                    "speed": cols["speed"][i],
-                    "v_ref": cols["v_ref"][i],
-                    "e_y": cols["e_y"][i],
-                    "e_phi": cols["e_phi"][i],
-                    "e_v": cols["e_v"][i],
-                    "a_x": cols["a_x"][i],
-                    "delta": cols["delta"][i],
-                    "distance": cols["distance"][i],
-                    "route_length": cols["route_length"][i],
-                    "reference": "keep" if d == 0 else ("left" if d < 0 else "right"),
-                    "lane": cols["lane"][i],
-                    "reference_lane": cols["reference_lane"][i],
-                    "n_vehicles": cols["n_vehicles"][i],
-                }
-            )
+        for row, c_row, r_row, ev, d in zip(rows, cost_rows, reward_rows, event, diff):
+            info = dict(zip(_INFO_KEYS, row))
+            info["cost_terms"] = dict(zip(_COST_KEYS, c_row))
+            info["reward_terms"] = dict(zip(_REWARD_KEYS, r_row))
+            info["event"] = _EVENTS[ev]
+            info["reference"] = "keep" if d == 0 else ("left" if d < 0 else "right")
+            infos.append(info)
         return obs, reward.astype(np.float32), infos
 
     # ------------------------------------------------------------------ VecEnv API
