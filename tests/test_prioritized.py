@@ -4,6 +4,8 @@ from gymnasium import spaces
 
 from sb3_dsach.replay.prioritized import EVENT_TYPES, HierarchicalPrioritizedReplayBuffer
 
+#: the priorities of sb3_dsach <= 0.3 (and of zoo_configs/dsach.yml): pri = delta^2, alpha 1, beta fixed
+SQUARED = dict(priority_indicator="squared_td", priority_exponent=1.0, importance_exponent_final=None)
 OBS = spaces.Box(-1, 1, (3,), np.float32)
 ACT = spaces.Box(-1, 1, (2,), np.float32)
 
@@ -34,15 +36,59 @@ def test_type_share_exponent_one_is_flat_prioritized_replay():
 
 def test_priorities_change_sampling_within_a_type():
     np.random.seed(1)
-    buf = make_buffer(["normal"] * 100)
+    buf = make_buffer(["normal"] * 100, **SQUARED)
     buf.update_priorities(np.arange(100), np.r_[np.full(99, 1e-3), 10.0])  # slot 99 dominates
     rewards = np.concatenate([buf.sample(256).rewards.numpy().ravel() for _ in range(10)])
     assert np.mean(rewards == 99.0) > 0.9
 
 
+def test_default_priority_is_the_absolute_td_error_to_the_power_0_6():
+    np.random.seed(1)
+    buf = make_buffer(["normal"] * 100, priority_eps=1e-12)
+    td_squared = np.r_[np.full(99, 1e-3), 10.0]
+    buf.update_priorities(np.arange(100), td_squared)
+    expected = np.sqrt(td_squared) ** 0.6
+    np.testing.assert_allclose(buf.trees[0][np.arange(100)], expected, rtol=1e-9)
+    rewards = np.concatenate([buf.sample(256).rewards.numpy().ravel() for _ in range(20)])
+    share = expected[-1] / expected.sum()  # about 0.10 (it was 0.99 with delta^2)
+    assert np.mean(rewards == 99.0) == pytest.approx(share, abs=0.02)
+
+
+def test_beta_is_annealed_from_its_initial_to_its_final_value():
+    buf = make_buffer(["normal"] * 4, importance_exponent=0.4)
+    assert buf.importance_exponent == 0.4 and buf.importance_exponent_final == 1.0
+    buf.set_training_progress(0.5)
+    assert buf.importance_exponent == pytest.approx(0.7)
+    buf.set_training_progress(2.0)  # clipped to the end of training
+    assert buf.importance_exponent == pytest.approx(1.0)
+    buf.set_training_progress(0.0)
+    assert buf.importance_exponent == pytest.approx(0.4)
+    fixed = make_buffer(["normal"] * 4, **SQUARED)
+    fixed.set_training_progress(0.9)
+    assert fixed.importance_exponent == 0.4
+    with pytest.raises(ValueError, match="importance_exponent_final must lie in \\[0, 1\\] or be None, got 1.5"):
+        make_buffer(["normal"], importance_exponent_final=1.5)
+    with pytest.raises(ValueError, match="priority_indicator must be one of"):
+        make_buffer(["normal"], priority_indicator="td")
+
+
+def test_a_buffer_pickled_before_the_options_loads_with_its_old_priorities():
+    import pickle
+
+    buf = make_buffer(["normal"] * 4)
+    for name in ("priority_indicator", "importance_exponent_initial", "importance_exponent_final"):
+        del buf.__dict__[name]
+    old = pickle.loads(pickle.dumps(buf))
+    assert old.priority_indicator == "squared_td" and old.importance_exponent_final is None
+    old.set_training_progress(1.0)
+    assert old.importance_exponent == 0.4
+
+
 def test_importance_weights_on_hand_made_buffer():
     np.random.seed(2)
-    buf = make_buffer(["normal", "normal", "collision", "braking"], priority_eps=1e-12, importance_exponent=0.5)
+    buf = make_buffer(
+        ["normal", "normal", "collision", "braking"], priority_eps=1e-12, **{**SQUARED, "importance_exponent": 0.5}
+    )
     buf.update_priorities(np.arange(4), np.array([1.0, 3.0, 2.0, 2.0]))
     # counts n = (2, 1, 1, 0), sums S = (4, 2, 2, 0), mean priorities (2, 2, 2): P(k) ∝ n^0.5 * 2
     p_type = np.array([np.sqrt(2), 1.0, 1.0]) / (np.sqrt(2) + 2)
@@ -69,7 +115,7 @@ def test_overwritten_slots_leave_their_type():
 
 
 def test_new_transitions_enter_with_max_priority():
-    buf = make_buffer(["normal"] * 2, size=4)
+    buf = make_buffer(["normal"] * 2, size=4, **SQUARED)
     buf.update_priorities(np.array([0]), np.array([50.0]))
     buf.add(np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 2)), np.zeros(1), np.array([False]), [{"cost": 0.0, "event": "normal"}])
     assert buf.trees[0][np.array([2])][0] == pytest.approx(50.0)

@@ -17,7 +17,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, ReplayBufferSamples
 
 from sb3_dsach.dsac.distributional import sample_return, select_target_twin
-from sb3_dsach.dsac.dsac import DSAC
+from sb3_dsach.dsac.dsac import DSAC, weighted_mean
 from sb3_dsach.dsac.policies import COST_CRITIC_CHOICES, DSACHMultiInputPolicy, DSACHPolicy
 from sb3_dsach.replay.cost_buffers import CostDictReplayBuffer, CostReplayBuffer
 
@@ -143,6 +143,7 @@ class CostCriticDSAC(DSAC):
         ent_coef: th.Tensor | None = None,
         cost_threshold: float | None = None,
         normalize_cost: bool = False,
+        weights: th.Tensor | None = None,
     ) -> ActorGradients:
         """Flattened ``g_r = grad mean(alpha log pi - Q_r)`` and ``g_c = grad mean(Q_c)`` at states ``obs``.
 
@@ -157,6 +158,9 @@ class CostCriticDSAC(DSAC):
         :param normalize_cost: multiply the cost side's action gradients by
             ``k = ||dQ_r/da|| / ||dQ_c/da||`` (Frobenius norms over the batch, ``Q_c`` before the
             budget), which makes ``g_c`` independent of the cost's units (``k = 0`` if ``dQ_c/da = 0``)
+        :param weights: per-state weights ``(batch,)`` of mean 1 (the prioritized replay's importance
+            weights, see ``DSAC._actor_weights``): every mean over the batch becomes a weighted one,
+            for ``g_r`` and ``g_c`` alike (``None``: uniform)
         """
         ent_coef = self._ent_coef() if ent_coef is None else ent_coef
         actions_pi, log_prob = self.actor.action_log_prob(obs)
@@ -166,7 +170,9 @@ class CostCriticDSAC(DSAC):
         members_actions = th.cat([a_r.unsqueeze(0).expand(n, -1, -1), a_c.unsqueeze(0).expand(n, -1, -1)])
         mean_pi, _ = self.critic(obs, members_actions)
         q_r, q_c = self.policy.reward_q(mean_pi), self.policy.cost_q(mean_pi)
-        dq_r, dq_c = th.autograd.grad(q_c.mean() - q_r.mean(), [a_r, a_c])  # d(-mean Q_r)/da, d(mean Q_c)/da
+        w = th.ones(batch, device=q_r.device) if weights is None else weights.reshape(batch)
+        # d(-mean_w Q_r)/da, d(mean_w Q_c)/da (per-state rows scaled by w / batch)
+        dq_r, dq_c = th.autograd.grad(weighted_mean(q_c, w) - weighted_mean(q_r, w), [a_r, a_c])
         extra_logs: dict[str, th.Tensor] = {}
         if normalize_cost:
             with th.no_grad():
@@ -181,7 +187,7 @@ class CostCriticDSAC(DSAC):
             extra_logs["cost_over_budget"] = over.mean()
 
         params = self._actor_params
-        d_log_prob = (ent_coef / batch).expand(batch)  # d mean(alpha log pi) / d log pi
+        d_log_prob = (ent_coef / batch) * w  # d mean_w(alpha log pi) / d log pi
         g_r = th.autograd.grad(
             [actions_pi, log_prob],
             params,

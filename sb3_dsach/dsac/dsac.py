@@ -36,6 +36,7 @@ from sb3_dsach.dsac.policies import (
 )
 
 SelfDSAC = TypeVar("SelfDSAC", bound="DSAC")
+TARGET_UPDATE_SCHEDULES = ("actor", "critic")
 
 
 class DSAC(OffPolicyAlgorithm):
@@ -67,6 +68,15 @@ class DSAC(OffPolicyAlgorithm):
         automatically (and 'auto_0.1' for using 0.1 as initial value)
     :param target_update_interval: update the target networks every ``target_update_interval``
         actor updates (DSAC-T updates them together with the actor)
+    :param target_update_schedule: ``"actor"`` (default, DSAC-T and the paper): critic and actor
+        targets are Polyak-averaged on the actor steps (every ``policy_delay`` critic steps, then every
+        ``target_update_interval``-th); ``"critic"``: the critic targets after every
+        ``target_update_interval``-th critic step (the actor target still with the actor), so the
+        critics' targets move ``policy_delay`` times more often
+    :param actor_importance_weights: with a prioritized buffer (batches with ``weights``), weight
+        the actor's per-state terms by the importance weights, normalised to mean 1 over the batch,
+        as the critic losses are (default True); False: the actor averages the prioritized batch
+        uniformly (sb3_dsach <= 0.3)
     :param target_entropy: target entropy when learning ``ent_coef`` (``ent_coef = 'auto'``: ``-dim(A)``)
     :param actor_learning_rate: learning rate of the actor (float or schedule)
     :param alpha_learning_rate: learning rate of the entropy coefficient (float or schedule)
@@ -117,6 +127,8 @@ class DSAC(OffPolicyAlgorithm):
         n_steps: int = 1,
         ent_coef: str | float = "auto",
         target_update_interval: int = 1,
+        target_update_schedule: str = "actor",
+        actor_importance_weights: bool = True,
         target_entropy: str | float = "auto",
         actor_learning_rate: float | Schedule = 3e-4,
         alpha_learning_rate: float | Schedule = 3e-4,
@@ -166,6 +178,8 @@ class DSAC(OffPolicyAlgorithm):
         self.log_ent_coef: th.Tensor | None = None
         self.ent_coef = ent_coef
         self.target_update_interval = target_update_interval
+        self.target_update_schedule = target_update_schedule
+        self.actor_importance_weights = actor_importance_weights
         self.ent_coef_optimizer: th.optim.Adam | None = None
         self.actor_learning_rate = actor_learning_rate
         self.alpha_learning_rate = alpha_learning_rate
@@ -196,6 +210,12 @@ class DSAC(OffPolicyAlgorithm):
             raise ValueError(
                 f"target_update_interval must be an integer >= 1, got {self.target_update_interval!r}"
             )
+        if self.target_update_schedule not in TARGET_UPDATE_SCHEDULES:
+            raise ValueError(
+                f"target_update_schedule must be one of {TARGET_UPDATE_SCHEDULES}, got {self.target_update_schedule!r}"
+            )
+        if not isinstance(self.actor_importance_weights, (bool, np.bool_)):
+            raise ValueError(f"actor_importance_weights must be True or False, got {self.actor_importance_weights!r}")
         if not (0.0 < float(self.tau) <= 1.0):
             raise ValueError(f"tau must be in (0, 1], got {self.tau!r}")
         tau_b = self.tau if self.tau_b is None else self.tau_b
@@ -245,6 +265,8 @@ class DSAC(OffPolicyAlgorithm):
             list(self.critic.parameters()) + list(self.actor.parameters()),
             list(self.critic_target.parameters()) + list(self.actor_target.parameters()),
         )
+        self._critic_target_pairs = (list(self.critic.parameters()), list(self.critic_target.parameters()))
+        self._actor_target_pairs = (list(self.actor.parameters()), list(self.actor_target.parameters()))
 
     def _update_learning_rate(self, optimizers: list[th.optim.Optimizer] | th.optim.Optimizer) -> None:
         """Critic, actor and temperature have their own schedules (``optimizers`` is ignored)."""
@@ -321,6 +343,13 @@ class DSAC(OffPolicyAlgorithm):
         weights = getattr(replay_data, "weights", None)
         return None if weights is None else weights.reshape(-1)
 
+    def _actor_weights(self, replay_data: ReplayBufferSamples) -> th.Tensor | None:
+        """The actor's per-state weights: the importance weights normalised to mean 1 (``None``: uniform)."""
+        weights = self._sample_weights(replay_data)
+        if weights is None or not self.actor_importance_weights:
+            return None
+        return weights / weights.mean().clamp_min(1e-12)
+
     def _critic_log_values(
         self, losses: th.Tensor, mean: th.Tensor, std_bar: th.Tensor
     ) -> dict[str, th.Tensor]:
@@ -332,11 +361,14 @@ class DSAC(OffPolicyAlgorithm):
         }
 
     # ------------------------------------------------------------------ actor step
-    def _actor_step(self, obs: th.Tensor, ent_coef: th.Tensor) -> dict[str, th.Tensor]:
-        """Policy improvement ``min E[alpha log pi - min_i mu_i]`` with critic weights frozen."""
+    def _actor_step(
+        self, obs: th.Tensor, ent_coef: th.Tensor, weights: th.Tensor | None = None
+    ) -> dict[str, th.Tensor]:
+        """Policy improvement ``min E_w[alpha log pi - min_i mu_i]`` with critic weights frozen
+        (``weights``: per-state weights of mean 1, see :meth:`_actor_weights`)."""
         actions_pi, log_prob = self.actor.action_log_prob(obs)
         q_pi = self.policy.reward_value(obs, actions_pi)
-        actor_loss = (ent_coef * log_prob - q_pi).mean()
+        actor_loss = weighted_mean(ent_coef * log_prob - q_pi, weights)
         self.actor.optimizer.zero_grad(set_to_none=True)
         actor_loss.backward(inputs=self._actor_params)  # no gradient into the critics
         self.actor.optimizer.step()
@@ -358,6 +390,9 @@ class DSAC(OffPolicyAlgorithm):
         self._update_learning_rate([])
         logs: dict[str, list[th.Tensor]] = {}
 
+        set_progress = getattr(self.replay_buffer, "set_training_progress", None)
+        if set_progress is not None:  # e.g. the prioritized replay's annealed beta
+            set_progress(1.0 - self._current_progress_remaining)
         for _ in range(gradient_steps):
             replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
             if self.use_sde:
@@ -366,11 +401,16 @@ class DSAC(OffPolicyAlgorithm):
             ent_coef = self._ent_coef()
             step_logs = self._critic_step(replay_data, ent_coef)
             self._n_updates += 1
+            every_critic_step = self.target_update_schedule == "critic"
+            if every_critic_step and self._n_updates % self.target_update_interval == 0:
+                polyak_update(*self._critic_target_pairs, self.tau)
             if self._n_updates % self.policy_delay == 0:
-                step_logs.update(self._actor_step(replay_data.observations, ent_coef))
+                step_logs.update(
+                    self._actor_step(replay_data.observations, ent_coef, self._actor_weights(replay_data))
+                )
                 self._n_actor_updates += 1
                 if self._n_actor_updates % self.target_update_interval == 0:
-                    polyak_update(self._target_pairs[0], self._target_pairs[1], self.tau)
+                    polyak_update(*(self._actor_target_pairs if every_critic_step else self._target_pairs), self.tau)
             step_logs["ent_coef"] = ent_coef.reshape(())
             for key, value in step_logs.items():
                 logs.setdefault(key, []).append(value)
@@ -436,6 +476,13 @@ class DSAC(OffPolicyAlgorithm):
         else:
             saved_pytorch_variables = ["ent_coef_tensor"]
         return state_dicts, saved_pytorch_variables
+
+
+def weighted_mean(values: th.Tensor, weights: th.Tensor | None) -> th.Tensor:
+    """``mean(values)``, or ``mean(weights * values)`` (``weights`` of shape ``(batch,)``, broadcast over the rest)."""
+    if weights is None:
+        return values.mean()
+    return (values * weights.reshape(-1, *([1] * (values.dim() - 1)))).mean()
 
 
 def _check_int(name: str, value: Any, minimum: int) -> None:

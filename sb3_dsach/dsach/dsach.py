@@ -189,13 +189,16 @@ class DSACH(CostCriticDSAC):
             param.grad = flat_grad[offset : offset + numel].view_as(param)
             offset += numel
 
-    def _actor_step(self, obs: th.Tensor, ent_coef: th.Tensor) -> dict[str, th.Tensor]:
-        """Harmonic policy iteration: theta <- Adam step along h(g_r, g_c)."""
+    def _actor_step(
+        self, obs: th.Tensor, ent_coef: th.Tensor, weights: th.Tensor | None = None
+    ) -> dict[str, th.Tensor]:
+        """Harmonic policy iteration: theta <- Adam step along h(g_r, g_c) (``weights``: per-state, mean 1)."""
         g_r, g_c, logs, log_prob = self.actor_gradients(
             obs,
             ent_coef,
             cost_threshold=self.cost_threshold(),
             normalize_cost=bool(getattr(self, "normalize_cost_gradient", False)),
+            weights=weights,
         )
         solution = solve_harmonic(
             g_r,

@@ -10,6 +10,7 @@ import torch as th
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
 
 from sb3_dsach.dsac.cost_critics import CostCriticDSAC
+from sb3_dsach.dsac.dsac import weighted_mean
 from sb3_dsach.dsac.policies import DSACHPolicy
 from sb3_dsach.dsaclag.lagrangian import LagrangeMultiplier, PIDLagrangian
 from sb3_dsach.replay.cost_buffers import costs_from_infos
@@ -24,11 +25,15 @@ LAGRANGIAN_METHODS = ("dual", "pid")
 class DSACLag(CostCriticDSAC):
     """
     Lagrangian safe DSAC: the reward and cost critics of :class:`~sb3_dsach.DSACH`, and the
-    actor loss ``(alpha log pi - Q_r + lambda_L Q_c) / (1 + lambda_L)`` with a multiplier
+    actor loss ``alpha log pi + (-Q_r + lambda_L Q_c) / (1 + lambda_L)`` with a multiplier
     ``lambda_L >= 0`` learned by dual ascent on ``J_c - cost_limit``, ``J_c`` the mean cost
     of the episodes finished since the last update (OmniSafe's and FSRL's ``SACLag``), or
     by the PID-Lagrangian controller of Stooke et al. (2020) with ``lagrangian_method="pid"``.
-    Dividing by ``1 + lambda_L`` keeps the actor's step size bounded as ``lambda_L`` grows.
+    Dividing the Q terms by ``1 + lambda_L`` keeps the actor's step size bounded as ``lambda_L``
+    grows; the entropy term is not divided, so the automatic temperature does not have to
+    climb with ``lambda_L`` to keep the policy's entropy at its target (with the whole loss
+    divided, sb3_dsach <= 0.3 and ``scale_entropy=True``, alpha reached 340 at lambda_L = 5000
+    and the soft reward value collapsed: docs/results.md).
 
     A sibling of :class:`~sb3_dsach.DSACH` over the same cost critics
     (:class:`~sb3_dsach.dsac.CostCriticDSAC`). Parameters are those of ``CostCriticDSAC``
@@ -40,6 +45,8 @@ class DSACLag(CostCriticDSAC):
     :param lagrangian_init: initial multiplier ``lambda_L >= 0``
     :param pid_gains: ``(kp, ki, kd)`` of the ``"pid"`` rule
     :param lagrangian_max: optional upper bound on ``lambda_L``
+    :param scale_entropy: also divide the entropy term by ``1 + lambda_L`` (the whole loss, as
+        sb3_dsach <= 0.3 did); default False
     """
 
     policy: DSACHPolicy
@@ -54,10 +61,12 @@ class DSACLag(CostCriticDSAC):
         lagrangian_init: float = 0.0,
         pid_gains: tuple[float, float, float] = (0.05, 0.01, 0.01),
         lagrangian_max: float | None = None,
+        scale_entropy: bool = False,
         _init_setup_model: bool = True,
         **kwargs: Any,
     ):
         super().__init__(policy, env, _init_setup_model=False, **kwargs)
+        self.scale_entropy = scale_entropy
         self.cost_limit = cost_limit
         self.lagrangian_method = lagrangian_method
         self.lagrangian_lr = lagrangian_lr
@@ -68,6 +77,8 @@ class DSACLag(CostCriticDSAC):
             self._setup_model()
 
     def _setup_model(self) -> None:
+        if not isinstance(self.scale_entropy, (bool, np.bool_)):
+            raise ValueError(f"scale_entropy must be True or False, got {self.scale_entropy!r}")
         super()._setup_model()
         if getattr(self, "lagrangian", None) is not None:  # restored by load(): keep its state
             return
@@ -111,22 +122,31 @@ class DSACLag(CostCriticDSAC):
         super().train(gradient_steps, batch_size)
 
     # ------------------------------------------------------------------ actor step
-    def _actor_step(self, obs: th.Tensor, ent_coef: th.Tensor) -> dict[str, th.Tensor]:
-        """``min E[(alpha log pi - Q_r + lambda_L Q_c) / (1 + lambda_L)]`` with the critics frozen."""
+    def _actor_step(
+        self, obs: th.Tensor, ent_coef: th.Tensor, weights: th.Tensor | None = None
+    ) -> dict[str, th.Tensor]:
+        """The Lagrangian actor loss (see the class docstring, ``scale_entropy``) with the critics
+        frozen (``weights``: per-state, mean 1)."""
         actions_pi, log_prob = self.actor.action_log_prob(obs)
         mean_pi, _ = self.critic(obs, actions_pi)
         q_r, q_c = self.policy.reward_q(mean_pi), self.policy.cost_q(mean_pi)
         lam = float(self.lagrangian.value)
         if not math.isfinite(lam):
             raise FloatingPointError(f"Lagrange multiplier became {lam!r}")
-        reward_loss = (ent_coef * log_prob - q_r).mean()
-        cost_loss = q_c.mean()
-        actor_loss = (reward_loss + lam * cost_loss) / (1.0 + lam)
+        entropy_loss = weighted_mean(ent_coef * log_prob, weights)
+        q_loss = weighted_mean(-q_r, weights)
+        cost_loss = weighted_mean(q_c, weights)
+        reward_loss = entropy_loss + q_loss
+        if self.scale_entropy:  # (alpha log pi - Q_r + lam Q_c) / (1 + lam): sb3_dsach <= 0.3
+            actor_loss = (reward_loss + lam * cost_loss) / (1.0 + lam)
+        else:  # alpha log pi + (-Q_r + lam Q_c) / (1 + lam): the entropy term keeps its weight
+            actor_loss = entropy_loss + (q_loss + lam * cost_loss) / (1.0 + lam)
         self.actor.optimizer.zero_grad(set_to_none=True)
         actor_loss.backward(inputs=self._actor_params)  # no gradient into the critics
         self.actor.optimizer.step()
         logs = {
             "actor_loss": actor_loss.detach(),
+            "actor_loss_entropy": entropy_loss.detach(),
             "actor_loss_reward": reward_loss.detach(),
             "actor_loss_cost": cost_loss.detach(),
         }

@@ -9,11 +9,15 @@ is two-level:
 2. a transition ``i`` of that type with probability ``P(i | k) = p_i / S_k`` (``S_k`` the
    type's priority sum).
 
-The priority of a transition is ``p_i = (pri_i + eps)^alpha`` with the paper's importance
-indicator ``pri = (Q_r,mean - Q_r,target)^2``, the squared TD error of the reward critic's
-mean, refreshed after every update of the transitions just sampled; new transitions
-enter with the largest priority seen so far. ``alpha = 1`` (the default) makes the
-sampling weight proportional to the indicator, as the paper states.
+The priority of a transition is ``p_i = (pri_i + eps)^alpha``. The indicator ``pri`` is the
+reward critic's TD error ``delta = Q_r,mean - Q_r,target``, refreshed after every update of the
+transitions just sampled; new transitions enter with the largest priority seen so far.
+``priority_indicator="abs_td"`` with ``alpha = 0.6`` (the defaults) is ``|delta|^0.6``, the
+prioritized replay of Schaul et al. and of GOPS's DSAC-T buffer.
+``priority_indicator="squared_td"`` with ``alpha = 1`` is the paper's wording taken literally
+(``pri = delta^2``, sampling weight proportional to it), the behaviour of sb3_dsach <= 0.3 and
+of ``zoo_configs/dsach.yml``: it draws terminal transitions, whose TD errors are the largest,
+orders of magnitude above their share (docs/results.md).
 
 ``kappa`` (``type_share_exponent``) is the mixing rule the paper leaves open. With
 ``kappa = 1`` the rule collapses to flat proportional PER (``P(k) = S_k / S``); with
@@ -23,7 +27,11 @@ share. ``kappa = 0`` weights the types by mean priority only.
 
 Importance-sampling weights ``w_i = (N P(i))^(-beta) / max_batch w`` correct the bias
 (``P(i) = P(k) P(i | k)``, ``N`` transitions stored); the algorithms multiply the
-per-sample critic losses by them.
+per-sample critic losses by them, and (``actor_importance_weights=True``, their default) the
+actor's per-state terms. ``beta`` rises linearly from ``importance_exponent`` to
+``importance_exponent_final`` (default 1, full correction at the end of training) as the
+algorithm reports its progress (:meth:`HierarchicalPrioritizedReplayBuffer.set_training_progress`);
+``importance_exponent_final=None`` keeps it fixed.
 
 One sum tree per event type over the buffer's slots makes every batched sample and
 priority update ``O(batch log n)``; nothing scans the buffer.
@@ -44,6 +52,7 @@ from sb3_dsach.replay.sum_tree import SumTree
 __all__ = ["EVENT_TYPES", "HierarchicalPrioritizedReplayBuffer", "PrioritizedReplayBufferSamples"]
 
 EVENT_TYPES = ("normal", "braking", "collision", "out_of_area")
+PRIORITY_INDICATORS = ("abs_td", "squared_td")
 
 
 class PrioritizedReplayBufferSamples(NamedTuple):
@@ -69,7 +78,11 @@ class HierarchicalPrioritizedReplayBuffer(CostReplayBuffer):
 
     :param priority_exponent: ``alpha`` in ``p = (pri + eps)^alpha``
     :param type_share_exponent: ``kappa`` in ``P(k) ∝ n_k^kappa pbar_k`` (see module docstring)
-    :param importance_exponent: ``beta`` of the importance-sampling weights (0: no correction)
+    :param importance_exponent: ``beta`` of the importance-sampling weights at the start of
+        training (0: no correction)
+    :param priority_indicator: ``pri``: ``"abs_td"`` (``|delta|``) or ``"squared_td"`` (``delta^2``)
+    :param importance_exponent_final: ``beta`` at the end of training, reached linearly with
+        :meth:`set_training_progress` (``None``: ``beta`` stays ``importance_exponent``)
     :param priority_eps: ``eps``, keeps every transition's probability positive
     :param default_event: event type for infos without ``"event"``; ``None`` (default) makes a
         missing ``info["event"]`` an error
@@ -84,11 +97,13 @@ class HierarchicalPrioritizedReplayBuffer(CostReplayBuffer):
         n_envs: int = 1,
         optimize_memory_usage: bool = False,
         handle_timeout_termination: bool = True,
-        priority_exponent: float = 1.0,
+        priority_exponent: float = 0.6,
         type_share_exponent: float = 0.5,
         importance_exponent: float = 0.4,
         priority_eps: float = 1e-6,
         default_event: str | None = None,
+        priority_indicator: str = "abs_td",
+        importance_exponent_final: float | None = 1.0,
     ):
         if optimize_memory_usage:
             raise ValueError("HierarchicalPrioritizedReplayBuffer does not support optimize_memory_usage=True")
@@ -99,6 +114,12 @@ class HierarchicalPrioritizedReplayBuffer(CostReplayBuffer):
         ):
             if not (np.isfinite(value) and low <= value <= high):
                 raise ValueError(f"{name} must lie in [{low}, {high}], got {value!r}")
+        if importance_exponent_final is not None and not (
+            np.isfinite(importance_exponent_final) and 0.0 <= importance_exponent_final <= 1.0
+        ):
+            raise ValueError(f"importance_exponent_final must lie in [0, 1] or be None, got {importance_exponent_final!r}")
+        if priority_indicator not in PRIORITY_INDICATORS:
+            raise ValueError(f"priority_indicator must be one of {PRIORITY_INDICATORS}, got {priority_indicator!r}")
         if not (np.isfinite(priority_eps) and priority_eps > 0):
             raise ValueError(f"priority_eps must be finite and > 0, got {priority_eps!r}")
         if default_event is not None and default_event not in EVENT_TYPES:
@@ -115,6 +136,9 @@ class HierarchicalPrioritizedReplayBuffer(CostReplayBuffer):
         self.priority_exponent = float(priority_exponent)
         self.type_share_exponent = float(type_share_exponent)
         self.importance_exponent = float(importance_exponent)
+        self.importance_exponent_initial = float(importance_exponent)
+        self.importance_exponent_final = None if importance_exponent_final is None else float(importance_exponent_final)
+        self.priority_indicator = priority_indicator
         self.priority_eps = float(priority_eps)
         self.default_event = default_event
         n_slots = self.buffer_size * self.n_envs
@@ -122,6 +146,21 @@ class HierarchicalPrioritizedReplayBuffer(CostReplayBuffer):
         self.event_types = np.zeros((self.buffer_size, self.n_envs), dtype=np.int8)
         self.type_counts = np.zeros(len(EVENT_TYPES), dtype=np.int64)
         self.max_priority = 1.0
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        # buffers pickled by sb3_dsach <= 0.3 (checkpoints) had delta^2 priorities and a fixed beta
+        state.setdefault("priority_indicator", "squared_td")
+        state.setdefault("importance_exponent_initial", state["importance_exponent"])
+        state.setdefault("importance_exponent_final", None)
+        self.__dict__.update(state)
+
+    def set_training_progress(self, fraction: float) -> None:
+        """``beta`` for the fraction of training done (0 to 1): linear from the initial to the final value."""
+        if self.importance_exponent_final is None:
+            return
+        f = min(max(float(fraction), 0.0), 1.0)
+        b0, b1 = self.importance_exponent_initial, self.importance_exponent_final
+        self.importance_exponent = b0 + (b1 - b0) * f
 
     # ---------------------------------------------------------------- storing
     def events_from_infos(self, infos: list[dict[str, Any]]) -> np.ndarray:
@@ -202,7 +241,8 @@ class HierarchicalPrioritizedReplayBuffer(CostReplayBuffer):
 
     # -------------------------------------------------------------- priorities
     def update_priorities(self, indices: np.ndarray, td_errors_squared: np.ndarray | th.Tensor) -> None:
-        """Refresh the sampled slots' priorities from the importance indicator ``pri`` (>= 0)."""
+        """Refresh the sampled slots' priorities from their squared TD errors ``delta^2`` (>= 0);
+        the indicator is ``|delta|`` or ``delta^2`` (``priority_indicator``)."""
         if isinstance(td_errors_squared, th.Tensor):
             td_errors_squared = td_errors_squared.detach().cpu().numpy()
         pri = np.asarray(td_errors_squared, dtype=np.float64).reshape(-1)
@@ -211,6 +251,8 @@ class HierarchicalPrioritizedReplayBuffer(CostReplayBuffer):
             raise ValueError(f"{indices.size} indices but {pri.size} priorities")
         if not np.all(np.isfinite(pri)) or (pri.size and pri.min() < 0):
             raise ValueError(f"priorities must be finite and >= 0, got min {pri.min() if pri.size else None!r}")
+        if self.priority_indicator == "abs_td":
+            pri = np.sqrt(pri)
         priorities = (pri + self.priority_eps) ** self.priority_exponent
         types = self.event_types.reshape(-1)[indices]
         for k in np.unique(types):

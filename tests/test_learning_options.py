@@ -1,0 +1,155 @@
+"""Options of the learning issue: actor importance weights, the critic-step target schedule, DSACLag's loss."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+
+from sb3_dsach import DSAC, DSACH, DSACLag
+from sb3_dsach.replay.prioritized import HierarchicalPrioritizedReplayBuffer
+from sb3_dsach.wrappers import CostWrapper, PendulumCost
+
+SMALL = dict(
+    policy_kwargs=dict(net_arch=[32, 32]), learning_starts=64, batch_size=32, buffer_size=1_000, seed=0
+)
+
+
+def pendulum():
+    return CostWrapper(gym.make("Pendulum-v1", max_episode_steps=50), PendulumCost(limit=1.0))
+
+
+@pytest.fixture(scope="module")
+def trained() -> DSACH:
+    th.set_num_threads(1)
+    model = DSACH(
+        "MlpPolicy", pendulum(), replay_buffer_class=HierarchicalPrioritizedReplayBuffer,
+        replay_buffer_kwargs=dict(default_event="normal"), **SMALL,
+    )  # fmt: skip
+    model.learn(200)
+    return model
+
+
+def test_dsach_actor_gradients_with_weights_are_the_weighted_objective(trained):
+    obs = trained.replay_buffer.sample(32).observations
+    w = th.rand(32) + 0.1
+    w = w / w.mean()
+    alpha = trained._ent_coef()
+    th.manual_seed(3)
+    g_r, g_c, _, _ = trained.actor_gradients(obs, alpha, weights=w)
+    th.manual_seed(3)  # the same reparameterised actions
+    actions, log_prob = trained.actor.action_log_prob(obs)
+    params = list(trained.actor.parameters())
+    loss_r = (w * (alpha * log_prob - trained.policy.reward_value(obs, actions))).mean()
+    loss_c = (w * trained.policy.cost_value(obs, actions)).mean()
+    ref_r = th.cat([g.reshape(-1) for g in th.autograd.grad(loss_r, params, retain_graph=True)])
+    ref_c = th.cat([g.reshape(-1) for g in th.autograd.grad(loss_c, params)])
+    th.testing.assert_close(g_r, ref_r)
+    th.testing.assert_close(g_c, ref_c)
+    # weights that are all 1 give the unweighted gradients exactly
+    th.manual_seed(4)
+    u_r, u_c, _, _ = trained.actor_gradients(obs, alpha)
+    th.manual_seed(4)
+    o_r, o_c, _, _ = trained.actor_gradients(obs, alpha, weights=th.ones(32))
+    assert th.equal(u_r, o_r) and th.equal(u_c, o_c)
+
+
+def test_the_actor_uses_the_batch_weights_normalised_to_mean_one(trained):
+    batch = trained.replay_buffer.sample(32)
+    w = trained._actor_weights(batch)
+    raw = batch.weights.reshape(-1)
+    th.testing.assert_close(w, raw / raw.mean())
+    assert float(w.mean()) == pytest.approx(1.0, abs=1e-6)
+    trained.actor_importance_weights = False
+    try:
+        assert trained._actor_weights(batch) is None
+    finally:
+        trained.actor_importance_weights = True
+
+
+def test_dsac_actor_loss_is_importance_weighted():
+    model = DSAC("MlpPolicy", pendulum(), **SMALL)
+    obs = th.randn(16, 3)
+    w = th.linspace(0.2, 1.8, 16)
+    alpha = th.tensor(0.1)
+    state = {k: v.clone() for k, v in model.actor.state_dict().items()}
+    th.manual_seed(5)
+    logs = model._actor_step(obs, alpha, w)
+    model.actor.load_state_dict(state)
+    th.manual_seed(5)
+    actions, log_prob = model.actor.action_log_prob(obs)
+    expected = (w * (alpha * log_prob - model.policy.reward_value(obs, actions))).mean()
+    assert float(logs["actor_loss_reward"]) == pytest.approx(float(expected.detach()), rel=1e-5)
+
+
+@pytest.mark.parametrize("schedule", ["actor", "critic"])
+def test_target_update_schedule(schedule):
+    model = DSAC("MlpPolicy", pendulum(), tau=1.0, policy_delay=2, target_update_schedule=schedule, **SMALL)
+    model.learn(64)  # fill past learning_starts, no update yet
+    critic_before = [p.clone() for p in model.critic_target.parameters()]
+    actor_before = [p.clone() for p in model.actor_target.parameters()]
+    model.train(1, 32)  # one critic step, no actor step (policy_delay 2)
+    moved = not all(th.equal(a, b) for a, b in zip(critic_before, model.critic_target.parameters()))
+    assert moved == (schedule == "critic")
+    if schedule == "critic":  # tau = 1: the target is the critic
+        for a, b in zip(model.critic.parameters(), model.critic_target.parameters()):
+            assert th.equal(a, b)
+    assert all(th.equal(a, b) for a, b in zip(actor_before, model.actor_target.parameters()))
+    model.train(1, 32)  # the actor step: the actor target follows in both schedules
+    for a, b in zip(model.actor.parameters(), model.actor_target.parameters()):
+        assert th.equal(a, b)
+    with pytest.raises(ValueError, match="target_update_schedule must be one of"):
+        DSAC("MlpPolicy", pendulum(), target_update_schedule="often", **SMALL)
+    with pytest.raises(ValueError, match="actor_importance_weights must be True or False, got 1"):
+        DSAC("MlpPolicy", pendulum(), actor_importance_weights=1, **SMALL)
+
+
+@pytest.mark.parametrize("scale_entropy", [False, True])
+def test_dsaclag_divides_only_the_q_terms_by_one_plus_lambda(scale_entropy):
+    model = DSACLag("MlpPolicy", pendulum(), lagrangian_init=9.0, scale_entropy=scale_entropy, **SMALL)
+    th.manual_seed(6)
+    logs = model._actor_step(th.randn(16, 3), th.tensor(0.5))
+    entropy, reward, cost = (
+        float(logs[k]) for k in ("actor_loss_entropy", "actor_loss_reward", "actor_loss_cost")
+    )
+    assert abs(entropy) > 1e-3  # the entropy term matters in this check
+    if scale_entropy:
+        expected = (reward + 9.0 * cost) / 10.0
+    else:
+        expected = entropy + (reward - entropy + 9.0 * cost) / 10.0
+    assert float(logs["actor_loss"]) == pytest.approx(expected, rel=1e-5)
+    with pytest.raises(ValueError, match="scale_entropy must be True or False"):
+        DSACLag("MlpPolicy", pendulum(), scale_entropy="yes", **SMALL)
+
+
+def test_paper_configs_pin_the_old_replay_and_new_models_get_the_fixed_one():
+    from sb3_dsach.workflow.training import prepare_hyperparams, read_hyperparams
+    from sb3_dsach.zoo_configs import conf_file
+
+    for algo in ("dsach", "dsac", "dsaclag"):
+        kwargs = prepare_hyperparams(read_hyperparams(conf_file(algo), "multilane-v0")).algo_kwargs
+        assert kwargs["replay_buffer_kwargs"] == dict(
+            priority_indicator="squared_td", priority_exponent=1.0, importance_exponent=0.4,
+            importance_exponent_final=None,
+        )  # fmt: skip
+        assert kwargs["actor_importance_weights"] is False
+    model = DSACH("MlpPolicy", pendulum(), replay_buffer_class=HierarchicalPrioritizedReplayBuffer, **SMALL)
+    buf = model.replay_buffer
+    assert (buf.priority_indicator, buf.priority_exponent, buf.importance_exponent_final) == (
+        "abs_td",
+        0.6,
+        1.0,
+    )
+    assert model.actor_importance_weights is True and model.target_update_schedule == "actor"
+
+
+def test_learn_anneals_beta_with_the_training_progress():
+    model = DSACH(
+        "MlpPolicy", pendulum(), replay_buffer_class=HierarchicalPrioritizedReplayBuffer,
+        replay_buffer_kwargs=dict(default_event="normal"), **SMALL,
+    )  # fmt: skip
+    model.learn(400)
+    # the last train() call ran near the end of the 400 steps: beta close to 1
+    assert 0.9 < model.replay_buffer.importance_exponent <= 1.0
+    assert np.isfinite(model.logger.name_to_value["train/critic_loss"])
