@@ -141,6 +141,31 @@ def travel_time(distance: np.ndarray, v0: np.ndarray, acc: float | np.ndarray, v
     return t_acc + t_cruise
 
 
+def crossing_column(
+    jn, lane: int, s: float, speed: float, v_des: float, length: float, width: float, offset: float
+) -> np.ndarray:
+    """The (N_CROSS_FIELDS, 1) column of a new crossing vehicle on junction ``jn``'s lane ``lane``."""
+    sign = jn.cross_sign[lane]
+    off = jn.cross_offset[lane] + offset
+    col = np.zeros((N_CROSS_FIELDS, 1))
+    col[:, 0] = (
+        s,
+        speed,
+        v_des,
+        length,
+        width,
+        jn.x + off * jn.nx,
+        off * jn.ny,
+        sign * jn.ux,
+        sign * jn.uy,
+        jn.theta if sign > 0 else jn.theta - math.pi,
+        1.0 if s + length / 2 > jn.s_stop[lane] else 0.0,
+        jn.s_stop[lane],
+        math.inf,
+    )
+    return col
+
+
 class Traffic:
     """Main-road and crossing traffic of one episode, as arrays.
 
@@ -293,25 +318,7 @@ class Traffic:
             raise ValueError(f"junction must be in [0, {len(js) - 1}], got {junction!r}")
         if not 0 <= lane < self.n_lanes:
             raise ValueError(f"crossing lane must be in [0, {self.n_lanes - 1}], got {lane!r}")
-        jn = js[junction]
-        sign = jn.cross_sign[lane]
-        off = jn.cross_offset[lane] + offset
-        col = np.zeros((N_CROSS_FIELDS, 1))
-        col[:, 0] = (
-            s,
-            speed,
-            speed if v_des is None else v_des,
-            length,
-            width,
-            jn.x + off * jn.nx,
-            off * jn.ny,
-            sign * jn.ux,
-            sign * jn.uy,
-            jn.theta if sign > 0 else jn.theta - math.pi,
-            1.0 if s + length / 2 > jn.s_stop[lane] else 0.0,
-            jn.s_stop[lane],
-            math.inf,
-        )
+        col = crossing_column(js[junction], lane, s, speed, speed if v_des is None else v_des, length, width, offset)
         self.cross = np.concatenate([self.cross, col], axis=1)
         self.cross_j = np.append(self.cross_j, junction)
         self.cross_lane = np.append(self.cross_lane, lane)

@@ -1,0 +1,998 @@
+"""The traffic of N independent multilane-v0 scenes, stepped in one numpy pass.
+
+:class:`BatchedTraffic` takes N :class:`~sb3_dsach.envs.traffic.Traffic` objects (built and
+populated by ``MultiLaneEnv._reset``, all from the same config) and keeps the vehicles of
+all scenes in one set of arrays: main-road vehicles ``M`` (rows as ``Traffic.main``) with
+their scene ``m_sc`` and target lane ``m_lane``, crossing vehicles ``C`` (rows as
+``Traffic.cross``) with ``c_sc``, ``c_j``, ``c_lane``. Both are scene-major, and within a
+scene in the storage order of that scene's ``Traffic``, so every per-scene view is a
+contiguous slice in the order ``Traffic`` would give.
+
+Each step is bit-for-bit what ``Traffic.step`` does for every scene (same formulas on the
+same numbers, element by element):
+
+* neighbour search: one stable sort of the main-road entries of all scenes (vehicles, the
+  copies of lane-changing vehicles, the egos, the crossing obstacles) by the complex key
+  ``scene + 1j * (lane * K + s)`` (numpy orders complex numbers lexicographically), so the
+  order inside a scene is exactly ``Traffic``'s ``lane * K + s`` order and leaders never
+  cross scenes; ``searchsorted`` with the same keys;
+* per-scene phases (MOBIL every ``MOBIL_CHECK_STEPS``, junction decisions every
+  ``JUNCTION_DECISION_STEPS``, spawn checks every ``spawn_check_interval``) are gathered per
+  vehicle from each scene's step counter;
+* junction decisions: every deciding crossing vehicle is paired with the stream entries of
+  its own (scene, junction) (entries sorted by group, pairs by ``repeat``), the per-pair
+  conflict times are ``Traffic._conflict_times``'s formulas, and the per-vehicle "every
+  pair accepts" / "smallest hold" reductions are ``bincount`` / ``minimum.at``;
+* crossing obstacles for all busy crossing vehicles at once.
+
+Randomness stays per scene and in ``Traffic``'s order: each scene's rng (and its batch of
+drawn vehicles ``_draws``) lives in its ``Traffic`` object; a vectorised pre-check decides
+which scenes / lanes / junction lanes need a draw this step (a pending vehicle enters, a
+lane is empty, a crossing arrival is due, a junction enters or leaves the window), and only
+those run Python code, with the same sequence of rng calls as ``Traffic``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from sb3_dsach.envs.dynamics import AX_MAX
+from sb3_dsach.envs.traffic import (
+    _K,
+    ACC_MAX,
+    CBX,
+    CBY,
+    CCOMMIT,
+    CDX,
+    CDY,
+    CHEAD,
+    CHOLD,
+    CLEN,
+    COMFORT_ACC_MAX,
+    COMMIT_DISTANCE,
+    CS,
+    CSTOP,
+    CV,
+    CVDES,
+    CWID,
+    DIR,
+    DISTANCE_WANTED,
+    EGO_YIELD_BRAKING,
+    JUNCTION_DECISION_STEPS,
+    JUNCTION_WINDOW_MARGIN,
+    LANE_CHANGE_DELAY,
+    LANE_CHANGE_MAX_BRAKING_IMPOSED,
+    LANE_CHANGE_MIN_ACC_GAIN,
+    LEN,
+    MOBIL_CHECK_STEPS,
+    N_CROSS_FIELDS,
+    N_MAIN_FIELDS,
+    NO_LANE_CHANGE_DISTANCE,
+    OFF,
+    STOP_ROOM,
+    STREAM_RANGE,
+    TIMER,
+    VDES,
+    VY,
+    WID,
+    YIELD_BRAKING,
+    Y,
+    Traffic,
+    V,
+    X,
+    crossing_column,
+    idm_acceleration,
+    idm_free,
+    idm_interaction,
+    travel_time,
+)
+
+_any = np.logical_or.reduce
+_NO_INT = np.zeros(0, dtype=np.int64)
+_NO_FLOAT = np.zeros(0)
+
+# config-derived attributes that must be equal in all scenes
+_SHARED = (
+    "dt",
+    "n_lanes",
+    "behind",
+    "ahead",
+    "spawn_interval",
+    "lat_speed",
+    "lat_tau",
+    "gap_margin",
+    "cross_acc",
+    "main_acc",
+    "obstacle_lookahead",
+    "ego_half_width",
+    "cross_length",
+)
+
+
+def _group_firsts(groups: np.ndarray) -> np.ndarray:
+    """Start positions of the runs of equal values of a sorted array."""
+    if not groups.size:
+        return _NO_INT
+    return np.flatnonzero(np.concatenate(([True], groups[1:] != groups[:-1])))
+
+
+class BatchedTraffic:
+    """Main-road and crossing traffic of N scenes in one set of arrays (see the module doc).
+
+    :param scenes: N freshly built and populated ``Traffic`` objects of the same config; this
+        object takes ownership of their state (their rng, drawn vehicles, flows, junctions).
+    """
+
+    def __init__(self, scenes: Sequence[Traffic]) -> None:
+        scenes = list(scenes)
+        if not scenes:
+            raise ValueError("BatchedTraffic needs at least one scene")
+        t0 = scenes[0]
+        for name in _SHARED:
+            setattr(self, name, getattr(t0, name))
+        g0 = t0.geometry
+        self.lanes = g0.lanes
+        self.lane_width = g0.lane_width
+        self.half_width = g0.half_width
+        self.lane_y = t0.lane_y.copy()
+        self.lane_dir = t0.lane_dir.copy()
+        self.n_junctions = len(g0.junctions)
+        self.n_scenes = n_sc = len(scenes)
+        L, J = self.n_lanes, self.n_junctions
+        self._tr: list[Traffic] = [t0] * n_sc
+        self.flow = np.zeros((n_sc, L))
+        self.cross_flow = np.zeros((n_sc, J, L))
+        self.next_arrival = np.zeros((n_sc, J, L))
+        self.active = np.zeros((n_sc, J), dtype=bool)
+        self.j_x = np.zeros((n_sc, J))
+        self.j_sin = np.zeros((n_sc, J))
+        self.j_abs_cos = np.zeros((n_sc, J))
+        self.j_exit = np.zeros((n_sc, J, L))
+        self.j_box = np.zeros((n_sc, J, 2))
+        self.pair_lo = np.zeros((n_sc, J, L, L))
+        self.pair_hi = np.zeros((n_sc, J, L, L))
+        self.lane_lo = np.zeros((n_sc, J, L))
+        self.lane_hi = np.zeros((n_sc, J, L))
+        self.crossing_enabled = np.zeros(n_sc, dtype=bool)
+        self.streaming = np.zeros(n_sc, dtype=bool)
+        self.time = np.zeros(n_sc)
+        self.steps = np.zeros(n_sc, dtype=np.int64)
+        self._crossings = np.zeros(n_sc, dtype=np.int64)
+        self.ego_y = np.zeros(n_sc)
+        self.ego_v = np.zeros(n_sc)
+        self.ego_in = np.zeros(n_sc, dtype=bool)
+        self.pend = np.zeros((n_sc, L, 2, 5))  # pending vehicle per (lane, edge): v_des, length, width, off, spacing
+        self.pend_ok = np.zeros((n_sc, L, 2), dtype=bool)
+        self.cdirty = np.zeros(n_sc, dtype=bool)
+        self._obs = (_NO_INT, _NO_FLOAT)  # crossing obstacles: (global lane, s)
+        mains, crosses = [], []
+        for k, tr in enumerate(scenes):
+            mains.append(self._import(k, tr))
+            crosses.append(self._import_cross(k, tr))
+        self.M = np.concatenate([m for m, _ in mains], axis=1)
+        self.m_lane = np.concatenate([lane for _, lane in mains])
+        self.m_sc = np.concatenate([np.full(m.shape[1], k, dtype=np.int64) for k, (m, _) in enumerate(mains)])
+        self.C = np.concatenate([c[0] for c in crosses], axis=1)
+        self.c_j = np.concatenate([c[1] for c in crosses])
+        self.c_lane = np.concatenate([c[2] for c in crosses])
+        self.c_sc = np.concatenate([np.full(c[0].shape[1], k, dtype=np.int64) for k, c in enumerate(crosses)])
+
+    # ------------------------------------------------------------------ scene import / export
+    def _import(self, k: int, tr: Traffic) -> tuple[np.ndarray, np.ndarray]:
+        """Per-scene bookkeeping of ``tr`` into row ``k``; returns its main-road arrays."""
+        for name in _SHARED:
+            if getattr(tr, name) != getattr(self, name):
+                raise ValueError(f"scene {k}: {name} = {getattr(tr, name)!r} differs from {getattr(self, name)!r}")
+        g = tr.geometry
+        if (g.lanes, g.lane_width, len(g.junctions)) != (self.lanes, self.lane_width, self.n_junctions):
+            raise ValueError(f"scene {k}: lanes, lane width or junction count differs from scene 0")
+        self._tr[k] = tr
+        self.flow[k] = tr.flow
+        self.cross_flow[k] = tr.cross_flow
+        self.next_arrival[k] = tr.next_arrival
+        self.active[k] = tr.active
+        js = g.junctions
+        if js:
+            self.j_x[k] = [jn.x for jn in js]
+            self.j_sin[k] = [jn.sin for jn in js]
+            self.j_abs_cos[k] = [abs(jn.cos) for jn in js]
+            self.j_exit[k] = tr._j_exit
+            self.j_box[k] = tr._j_box
+            self.pair_lo[k] = [jn.pair_conflict_lo for jn in js]
+            self.pair_hi[k] = [jn.pair_conflict_hi for jn in js]
+            self.lane_lo[k] = [jn.lane_conflict_lo for jn in js]
+            self.lane_hi[k] = [jn.lane_conflict_hi for jn in js]
+        self.crossing_enabled[k] = tr.crossing_enabled
+        self.streaming[k] = tr.streaming
+        self.time[k] = tr.time
+        self.steps[k] = tr.steps
+        self._crossings[k] = tr.crossings
+        self.ego_y[k] = tr._ego_y
+        self.ego_v[k] = tr._ego_v
+        self.ego_in[k] = tr._ego_in_lanes
+        self.pend_ok[k] = False
+        for (lane, edge), cand in tr._next.items():
+            self.pend[k, lane, edge] = cand
+            self.pend_ok[k, lane, edge] = True
+        self.cdirty[k] = tr._cross_dirty
+        if tr.crossing_enabled and tr._obstacles[0].size:
+            raise ValueError(f"scene {k}: a Traffic with crossing obstacles already computed is not supported")
+        return tr.main.copy(), tr.lane.copy()
+
+    @staticmethod
+    def _import_cross(k: int, tr: Traffic) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return tr.cross.copy(), tr.cross_j.copy(), tr.cross_lane.copy()
+
+    def _seg(self, sc: np.ndarray, k: int) -> slice:
+        return slice(int(sc.searchsorted(k, side="left")), int(sc.searchsorted(k, side="right")))
+
+    def _set_cross_segment(self, k: int, cross: np.ndarray, cj: np.ndarray, cl: np.ndarray) -> None:
+        seg = self._seg(self.c_sc, k)
+        a, b = seg.start, seg.stop
+        self.C = np.concatenate([self.C[:, :a], cross, self.C[:, b:]], axis=1)
+        self.c_j = np.concatenate([self.c_j[:a], cj, self.c_j[b:]])
+        self.c_lane = np.concatenate([self.c_lane[:a], cl, self.c_lane[b:]])
+        self.c_sc = np.concatenate([self.c_sc[:a], np.full(cross.shape[1], k, dtype=np.int64), self.c_sc[b:]])
+
+    def _export_cross(self, k: int, tr: Traffic) -> None:
+        seg = self._seg(self.c_sc, k)
+        tr.cross = self.C[:, seg].copy()
+        tr.cross_j = self.c_j[seg].copy()
+        tr.cross_lane = self.c_lane[seg].copy()
+        tr._cross_dirty = bool(self.cdirty[k])
+        tr.active = self.active[k].copy()
+        tr.next_arrival = self.next_arrival[k].copy()
+        tr.time = float(self.time[k])
+        tr.steps = int(self.steps[k])
+
+    def replace(self, k: int, traffic: Traffic) -> None:
+        """Scene ``k`` starts a new episode with ``traffic`` (freshly built and populated)."""
+        main, lane = self._import(k, traffic)
+        seg = self._seg(self.m_sc, k)
+        a, b = seg.start, seg.stop
+        self.M = np.concatenate([self.M[:, :a], main, self.M[:, b:]], axis=1)
+        self.m_lane = np.concatenate([self.m_lane[:a], lane, self.m_lane[b:]])
+        self.m_sc = np.concatenate([self.m_sc[:a], np.full(main.shape[1], k, dtype=np.int64), self.m_sc[b:]])
+        self._set_cross_segment(k, *self._import_cross(k, traffic))
+        lanes, s = self._obs
+        keep = lanes // self.n_lanes != k
+        self._obs = (lanes[keep], s[keep])
+
+    def scene(self, k: int) -> Traffic:
+        """Scene ``k``'s ``Traffic`` object with its current state written back (copies of the arrays)."""
+        tr = self._tr[k]
+        seg = self._seg(self.m_sc, k)
+        tr.main = self.M[:, seg].copy()
+        tr.lane = self.m_lane[seg].copy()
+        self._export_cross(k, tr)
+        if not tr._cross_dirty:
+            lane_id = tr.cross_j * self.n_lanes + tr.cross_lane
+            tr._cross_lead = np.minimum(np.arange(1, lane_id.size + 1), max(lane_id.size - 1, 0))
+            tr._cross_lead_ok = np.append(lane_id[1:] == lane_id[:-1], False)
+        tr.crossings = int(self._crossings[k])
+        tr._ego_y = float(self.ego_y[k])
+        tr._ego_v = float(self.ego_v[k])
+        tr._ego_in_lanes = bool(self.ego_in[k])
+        tr._next = {
+            (lane, edge): tuple(float(v) for v in self.pend[k, lane, edge])
+            for lane in range(self.n_lanes)
+            for edge in (0, 1)
+            if self.pend_ok[k, lane, edge]
+        }
+        lanes, s = self._obs
+        mine = lanes // self.n_lanes == k
+        tr._obstacles = (lanes[mine] - k * self.n_lanes, s[mine])
+        return tr
+
+    # ------------------------------------------------------------------ sizes / views
+    def n_vehicles(self) -> np.ndarray:
+        n = self.n_scenes
+        return np.bincount(self.m_sc, minlength=n) + np.bincount(self.c_sc, minlength=n)
+
+    def crossings(self) -> np.ndarray:
+        return self._crossings.copy()
+
+    def vehicles_near(self, ego_x: np.ndarray, radius: float) -> tuple[np.ndarray, ...]:
+        """(scene, x, y, heading, speed, length, width, direction, pending) of the traffic within
+        ``radius`` of each scene's ``ego_x`` (as ``Traffic.vehicles((x - r, x + r), kinds_for_ego_x=x)``),
+        all scenes concatenated in scene order."""
+        ego_x = np.asarray(ego_x, dtype=np.float64)
+        lo, hi = ego_x - radius, ego_x + radius
+        M, sc = self.M, self.m_sc
+        x = M[X]
+        msel = (x > lo[sc]) & (x < hi[sc])
+        mm = M[:, msel]
+        msc = sc[msel]
+        heading = np.arctan2(mm[VY], mm[V] * mm[DIR])
+        speed = np.hypot(mm[V], mm[VY])
+        C = self.C
+        if not C.shape[1]:
+            return msc, mm[X], mm[Y], heading, speed, mm[LEN], mm[WID], mm[DIR], np.zeros(msc.size, dtype=bool)
+        cx = C[CBX] + C[CS] * C[CDX]
+        csc_all = self.c_sc
+        csel = (cx > lo[csc_all]) & (cx < hi[csc_all])
+        cc = C[:, csel]
+        csc, cj, cl = csc_all[csel], self.c_j[csel], self.c_lane[csel]
+        cy = cc[CBY] + cc[CS] * cc[CDY]
+        pending = (cc[CS] - 0.5 * cc[CLEN] < self.j_exit[csc, cj, cl]) & (self.j_box[csc, cj, 1] > ego_x[csc])
+        scene = np.concatenate([msc, csc])
+        order = scene.argsort(kind="stable")
+        return (
+            scene[order],
+            np.concatenate([mm[X], cx[csel]])[order],
+            np.concatenate([mm[Y], cy])[order],
+            np.concatenate([heading, cc[CHEAD]])[order],
+            np.concatenate([speed, cc[CV]])[order],
+            np.concatenate([mm[LEN], cc[CLEN]])[order],
+            np.concatenate([mm[WID], cc[CWID]])[order],
+            np.concatenate([mm[DIR], np.zeros(csc.size)])[order],
+            np.concatenate([np.zeros(msc.size, dtype=bool), pending])[order],
+        )
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, x, y, v_along, u, length, v_des) -> None:
+        """Advance every scene by dt: for scene k ``set_ego(y[k], u[k]); step((x[k], y[k], v_along[k], length[k], v_des[k]))``."""
+        x = np.asarray(x, dtype=np.float64)
+        y = np.asarray(y, dtype=np.float64)
+        v_along = np.asarray(v_along, dtype=np.float64)
+        length = np.asarray(length, dtype=np.float64)
+        v_des = np.asarray(v_des, dtype=np.float64)
+        # set_ego
+        self.ego_y = y.copy()
+        self.ego_v = np.array(u, dtype=np.float64)
+        self.ego_in = (-self.half_width <= y) & (y <= 0.0)
+        self.time += self.dt
+        self.steps += 1
+        phase = self.streaming & (self.steps % self.spawn_interval == 0)
+        lane_now = self._lane_now()
+        if _any(self.crossing_enabled):
+            self._step_crossing(x, y, v_along, length, v_des, phase, lane_now)
+        if self.M.shape[1]:
+            self._step_main(x, v_along, length, v_des, lane_now)
+        if _any(phase):
+            self._stream(x, phase)
+
+    def _lane_now(self) -> np.ndarray:
+        m = self.M
+        n = self.lanes
+        k_now = np.floor(m[Y] * m[DIR] * (-1.0 / self.lane_width)).astype(np.int64)
+        np.minimum(np.maximum(k_now, 0, out=k_now), n - 1, out=k_now)
+        k_now += (m[DIR] < 0.0) * n
+        return k_now
+
+    def _ego_lanes(self, y: np.ndarray, scenes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per scene of ``scenes`` (ego in its lanes): the first and last lane its footprint overlaps."""
+        w, hw = self.lane_width, self.ego_half_width
+        ys = y[scenes]
+        k_lo = np.maximum(np.floor(-(ys + hw) / w).astype(np.int64), 0)
+        k_hi = np.minimum(np.floor(-(ys - hw) / w).astype(np.int64), self.lanes - 1)
+        return k_lo, k_hi
+
+    @staticmethod
+    def _expand(k_lo: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(row, value) of ``k_lo[row] + 0 .. count[row] - 1`` for every row."""
+        rows = np.repeat(np.arange(count.size), count)
+        start = np.cumsum(count) - count
+        return rows, k_lo[rows] + (np.arange(rows.size) - start[rows])
+
+    # ------------------------------------------------------------------ main road
+    def _step_main(self, x, v_along, length, v_des, lane_now) -> None:
+        m = self.M
+        dt = self.dt
+        L = self.n_lanes
+        sc = self.m_sc
+        lane_t = self.m_lane
+        direction = m[DIR]
+        s = m[X] * direction
+        changing = lane_now != lane_t
+        ch = changing.nonzero()[0]
+        v, v_des_m, length_m = m[V], m[VDES], m[LEN]
+        # entries: vehicles, copies of lane-changing ones, egos, obstacles (within a scene in Traffic's order)
+        parts_sc = [sc, sc[ch]]
+        parts_lane = [lane_now, lane_t[ch]]
+        parts_s = [s, s[ch]]
+        parts_v = [v, v[ch]]
+        parts_len = [length_m, length_m[ch]]
+        parts_vdes = [v_des_m, v_des_m[ch]]
+        ego_sc = self.ego_in.nonzero()[0]
+        if ego_sc.size:
+            k_lo, k_hi = self._ego_lanes(self.ego_y, ego_sc)
+            rows, lanes = self._expand(k_lo, k_hi - k_lo + 1)
+            e_k = ego_sc[rows]
+            parts_sc.append(e_k)
+            parts_lane.append(lanes)
+            parts_s.append(x[e_k])
+            parts_v.append(v_along[e_k])
+            parts_len.append(length[e_k])
+            parts_vdes.append(v_des[e_k])
+        n_real = sum(p.size for p in parts_sc)
+        obs_lane, obs_s = self._obs
+        if obs_s.size:
+            zeros = np.zeros(obs_s.size)
+            parts_sc.append(obs_lane // L)
+            parts_lane.append(obs_lane % L)
+            parts_s.append(obs_s)
+            parts_v.append(zeros)
+            parts_len.append(zeros)
+            parts_vdes.append(zeros)
+        e_sc = np.concatenate(parts_sc)
+        e_loc = np.concatenate(parts_lane)
+        e_s = np.concatenate(parts_s)
+        e_v = np.concatenate(parts_v)
+        e_len = np.concatenate(parts_len)
+        e_vdes = np.concatenate(parts_vdes)
+        e_lane = e_sc * L + e_loc
+        n_e = e_sc.size
+        key = np.empty(n_e, dtype=np.complex128)
+        key.real = e_sc
+        key.imag = e_loc * _K + e_s
+        order = key.argsort(kind="stable")
+        sk = key[order]
+
+        def leader(q_sc: np.ndarray, q_lane: np.ndarray, q_s: np.ndarray):
+            q = np.empty(q_sc.size, dtype=np.complex128)
+            q.real = q_sc
+            q.imag = q_lane * _K + q_s
+            idx = sk.searchsorted(q, side="right")
+            ok = idx < n_e
+            lead = order[np.minimum(idx, n_e - 1)]
+            ok &= e_lane[lead] == q_sc * L + q_lane
+            return lead, ok, idx
+
+        lead, ok, _ = leader(sc, lane_now, s)
+        inter = idm_interaction(v, e_s[lead] - s, e_v[lead], 0.5 * (e_len[lead] + length_m))
+        inter *= ok
+        if ch.size:
+            lead_t, ok_t, idx_t = leader(sc, lane_t, s)
+            hl_t = 0.5 * (e_len[lead_t] + length_m)
+            d_t = e_s[lead_t] - s
+            inter_t = idm_interaction(v, d_t, e_v[lead_t], hl_t)
+            inter_t *= ok_t & changing
+            np.maximum(inter, inter_t, out=inter)
+            fpos = idx_t - 2
+            fol_t = order[np.maximum(fpos, 0)]
+            fol_ok = (fpos >= 0) & (e_lane[fol_t] == sc * L + lane_t) & (fol_t < n_real)
+            abort = changing & (
+                (ok_t & (d_t < hl_t)) | (fol_ok & (s - e_s[fol_t] < 0.5 * (e_len[fol_t] + length_m)))
+            )
+            if _any(abort):
+                self.m_lane[abort] = lane_now[abort]
+
+        acc = idm_free(v, v_des_m)
+        acc -= inter
+        m[TIMER] += dt
+        mobil_now = self.steps % MOBIL_CHECK_STEPS == 0
+        if _any(mobil_now):
+            fire = mobil_now[sc] & (m[TIMER] > LANE_CHANGE_DELAY) & ~changing
+            if _any(fire):
+                m[TIMER, fire] = 0.0
+                fire &= v >= 1.0
+                if self.n_junctions:
+                    idx = fire.nonzero()[0]
+                    xb = m[X, idx][:, None]
+                    box = self.j_box[sc[idx]]
+                    away = (xb < box[:, :, 0] - NO_LANE_CHANGE_DISTANCE) | (xb > box[:, :, 1] + NO_LANE_CHANGE_DISTANCE)
+                    fire[idx] = np.logical_and.reduce(away, axis=1)
+                if _any(fire):
+                    self._mobil(fire.nonzero()[0], acc, lane_now, s, e_lane, e_s, e_v, e_len, e_vdes, n_real, order, leader)
+
+        np.minimum(np.maximum(acc, -ACC_MAX, out=acc), ACC_MAX, out=acc)
+        v_new = np.maximum(v + acc * dt, 0.0)
+        m[V] = v_new
+        m[X] += direction * v_new * dt
+        y_target = self.lane_y[self.m_lane] + m[OFF]
+        vy_max = np.minimum(0.25 * v_new, self.lat_speed)
+        vy = np.minimum(np.maximum((y_target - m[Y]) * (1.0 / self.lat_tau), -vy_max), vy_max)
+        m[VY] = vy
+        m[Y] += vy * dt
+
+    def _mobil(self, idx, acc, lane_now, s, e_lane, e_s, e_v, e_len, e_vdes, n_real, order, leader) -> None:
+        n, L = self.lanes, self.n_lanes
+        m = self.M
+        sc_i = self.m_sc[idx]
+        cur = lane_now[idx]
+        base = np.where(cur >= n, n, 0)
+        s_i = s[idx]
+        v_i = m[V, idx]
+        vdes_i = m[VDES, idx]
+        len_i = m[LEN, idx]
+        a_cur = acc[idx]
+        best_gain = np.full(idx.size, -np.inf)
+        best_lane = cur.copy()
+        for side in (-1, 1):
+            cand = cur + side
+            valid = (cand >= base) & (cand < base + n)
+            if not _any(valid):
+                continue
+            cand_c = np.where(valid, cand, cur)
+            pre, pre_ok, pos = leader(sc_i, cand_c, s_i)
+            fol_pos = pos - 1
+            fol = order[np.maximum(fol_pos, 0)]
+            fol_ok = (fol_pos >= 0) & (e_lane[fol] == sc_i * L + cand_c) & (fol < n_real)
+            hl_f = 0.5 * (len_i + e_len[fol])
+            d_f = s_i - e_s[fol]
+            a_fol = idm_acceleration(e_v[fol], e_vdes[fol], d_f, v_i, True, hl_f)
+            safe = ~fol_ok | (a_fol >= -LANE_CHANGE_MAX_BRAKING_IMPOSED)
+            hl_p = 0.5 * (len_i + e_len[pre])
+            d_p = e_s[pre] - s_i
+            safe &= ~pre_ok | (d_p > hl_p)
+            safe &= ~fol_ok | (d_f > hl_f)
+            a_new = idm_acceleration(v_i, vdes_i, d_p, e_v[pre], pre_ok, hl_p)
+            gain = a_new - a_cur
+            take = valid & safe & (gain >= LANE_CHANGE_MIN_ACC_GAIN) & (gain > best_gain)
+            best_gain = np.where(take, gain, best_gain)
+            best_lane = np.where(take, cand, best_lane)
+        self.m_lane[idx] = best_lane
+
+    # ------------------------------------------------------------------ crossing traffic
+    def _step_crossing(self, x, y, v_along, length, v_des, phase, lane_now) -> None:
+        L, J = self.n_lanes, self.n_junctions
+        enabled = self.crossing_enabled
+        upd = enabled & phase
+        if J and _any(upd):
+            lo, hi = x - self.behind, x + self.ahead
+            box = self.j_box
+            inside = ((lo + JUNCTION_WINDOW_MARGIN)[:, None] <= box[:, :, 0]) & (
+                box[:, :, 1] <= (hi - JUNCTION_WINDOW_MARGIN)[:, None]
+            )
+            change = upd[:, None] & (inside != self.active)
+            for k in np.flatnonzero(_any(change, axis=1)):
+                self._py_update_junctions(int(k), float(x[k]))
+        act = enabled & _any(self.active, axis=1) if J else np.zeros_like(enabled)
+        if not _any(act):
+            self._obs = (_NO_INT, _NO_FLOAT)
+            return
+        dirty = self.cdirty & act
+        if _any(dirty):
+            self._sort_cross(dirty)
+        c = self.C
+        nc = c.shape[1]
+        if nc:
+            dt = self.dt
+            csc, cj, cl = self.c_sc, self.c_j, self.c_lane
+            lid = (csc * J + cj) * L + cl
+            lead = np.minimum(np.arange(1, nc + 1), nc - 1)
+            lead_ok = np.append(lid[1:] == lid[:-1], False)
+            s, v, v_des_c, length_c = c[CS], c[CV], c[CVDES], c[CLEN]
+            inter = idm_interaction(v, s[lead] - s, v[lead], 0.5 * (length_c[lead] + length_c))
+            inter *= lead_ok
+            stop = c[CSTOP]
+            front = s + 0.5 * length_c
+            uncommitted = c[CCOMMIT] == 0.0
+            near = uncommitted & (front >= stop - COMMIT_DISTANCE)
+            near &= ~lead_ok | ~uncommitted[lead]
+            exit_s = self.j_exit[csc, cj, cl]
+            not_cleared = s - 0.5 * length_c < exit_s
+            on_road = ~uncommitted & not_cleared
+            decide = self.steps % JUNCTION_DECISION_STEPS == 0
+            cand = (near | on_road) & decide[csc]
+            if _any(cand):
+                self._decide(cand.nonzero()[0], near, on_road, x, y, v_along, length, v_des, lane_now)
+            hold = c[CHOLD]
+            uncommitted = c[CCOMMIT] == 0.0
+            if _any(uncommitted):
+                inter_stop = idm_interaction(v, stop + DISTANCE_WANTED - s, 0.0, 0.5 * length_c)
+                inter_stop *= uncommitted
+                np.maximum(inter, inter_stop, out=inter)
+            held = np.isfinite(hold) & (c[CCOMMIT] > 0.0)
+            if _any(held):
+                d_hold = np.where(held, hold - s + DISTANCE_WANTED + 0.5 * length_c, 1e9)
+                inter_hold = idm_interaction(v, d_hold, 0.0, 0.5 * length_c)
+                inter_hold *= held
+                np.maximum(inter, inter_hold, out=inter)
+            acc = idm_free(v, v_des_c)
+            acc -= inter
+            np.minimum(np.maximum(acc, -ACC_MAX, out=acc), ACC_MAX, out=acc)
+            v_new = np.maximum(v + acc * dt, 0.0)
+            c[CV] = v_new
+            c[CS] += v_new * dt
+            cleared = not_cleared & (c[CS] - 0.5 * length_c >= exit_s)
+            if _any(cleared):
+                self._crossings += np.bincount(csc[cleared], minlength=self.n_scenes)
+            c[CCOMMIT, c[CS] + 0.5 * length_c > stop + 1.0] = 1.0
+        self._obs = self._crossing_obstacles()
+        spawn = phase & act
+        if _any(spawn):
+            self._stream_crossing(spawn)
+
+    def _py_update_junctions(self, k: int, ego_x: float) -> None:
+        """A junction of scene k enters or leaves the window: ``Traffic._update_junctions`` on the scene."""
+        tr = self._tr[k]
+        self._export_cross(k, tr)
+        tr._update_junctions(ego_x)
+        self.active[k] = tr.active
+        self.next_arrival[k] = tr.next_arrival
+        self.cdirty[k] = tr._cross_dirty
+        self._set_cross_segment(k, tr.cross, tr.cross_j, tr.cross_lane)
+
+    def _sort_cross(self, dirty: np.ndarray) -> None:
+        """``Traffic._sort_cross`` in the dirty scenes (the others keep their order)."""
+        self.cdirty[dirty] = False
+        n = self.C.shape[1]
+        if not n:
+            return
+        lane_id = self.c_j * self.n_lanes + self.c_lane
+        sec = np.where(dirty[self.c_sc], lane_id * _K + self.C[CS], np.arange(n, dtype=np.float64))
+        order = np.lexsort((sec, self.c_sc))
+        self.C = self.C[:, order]
+        self.c_j = self.c_j[order]
+        self.c_lane = self.c_lane[order]
+        self.c_sc = self.c_sc[order]
+
+    def _lane_intervals(self, sel: np.ndarray, csc: np.ndarray, cj: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``Traffic._lane_intervals`` for crossing vehicles ``sel`` (of scenes ``csc``, junctions ``cj``)."""
+        c = self.C
+        ext = 0.5 * c[CLEN, sel] * self.j_sin[csc, cj] + 0.5 * c[CWID, sel] * self.j_abs_cos[csc, cj] + 0.5 * self.lane_width
+        sigma = c[CDY, sel][:, None]
+        rel = self.lane_y[None, :] - c[CBY, sel][:, None]
+        a = (rel - ext[:, None]) / sigma
+        b = (rel + ext[:, None]) / sigma
+        return np.minimum(a, b), np.maximum(a, b)
+
+    def _decide(self, sel, near, on_road, x, y, v_along, length, v_des, lane_now) -> None:
+        """Gap acceptance (commit) and holds of crossing vehicles ``sel`` of all deciding scenes at once."""
+        L, J = self.n_lanes, self.n_junctions
+        c = self.C
+        m = self.M
+        n_groups = self.n_scenes * J
+        sel_sc, sel_j = self.c_sc[sel], self.c_j[sel]
+        g_sel = sel_sc * J + sel_j
+        needed = np.zeros(n_groups, dtype=bool)
+        needed[g_sel] = True
+        # stream entries of every needed (scene, junction): main-road vehicles near it (a lane-changing
+        # one in both lanes) and the ego in every lane its footprint overlaps
+        parts = []
+        if m.shape[1]:
+            xm = m[X][:, None]
+            jx = self.j_x[self.m_sc]
+            gm = self.m_sc[:, None] * J + np.arange(J)
+            inr = (xm > jx - STREAM_RANGE) & (xm < jx + STREAM_RANGE) & needed[gm]
+            vi, jj = inr.nonzero()
+            g_e = gm[vi, jj]
+            ln, lt = lane_now[vi], self.m_lane[vi]
+            ch = (ln != lt).nonzero()[0]
+            idx = np.concatenate([vi, vi[ch]])
+            ev = m[V, idx]
+            parts.append(
+                (
+                    np.concatenate([g_e, g_e[ch]]),
+                    np.concatenate([ln, lt[ch]]),
+                    m[X, idx],
+                    m[LEN, idx],
+                    ev,
+                    np.maximum(m[VDES, idx], ev),
+                    m[DIR, idx],
+                    np.full(idx.size, YIELD_BRAKING),
+                    np.full(idx.size, COMFORT_ACC_MAX),
+                )
+            )
+        gn = needed.nonzero()[0]
+        gk, gj = gn // J, gn % J
+        jx = self.j_x[gk, gj]
+        xe = x[gk]
+        ego_ok = self.ego_in[gk] & (jx - STREAM_RANGE < xe) & (xe < jx + STREAM_RANGE)
+        if _any(ego_ok):
+            gn, gk = gn[ego_ok], gk[ego_ok]
+            k_lo, k_hi = self._ego_lanes(y, gk)
+            rows, lanes = self._expand(k_lo, k_hi - k_lo + 1)
+            ek = gk[rows]
+            ones = np.ones(rows.size)
+            parts.append(
+                (
+                    gn[rows],
+                    lanes,
+                    x[ek],
+                    length[ek],
+                    np.maximum(v_along[ek], 0.0),
+                    np.maximum(v_along[ek], v_des[ek]),
+                    ones,
+                    np.full(rows.size, EGO_YIELD_BRAKING),
+                    np.full(rows.size, AX_MAX),
+                )
+            )
+        if parts:
+            e_g, e_lane, e_x, e_len, e_v, e_vmax, e_dir, e_brake, e_acc = (np.concatenate(f) for f in zip(*parts))
+        else:
+            e_g = e_lane = _NO_INT
+            e_x = e_len = e_v = e_vmax = e_dir = e_brake = e_acc = _NO_FLOAT
+        # pairs (deciding crossing vehicle, entry of its own scene and junction)
+        order = e_g.argsort(kind="stable")
+        cnt_e = np.bincount(e_g, minlength=n_groups)
+        start_e = np.cumsum(cnt_e) - cnt_e
+        npair = cnt_e[g_sel]
+        pi = np.repeat(np.arange(sel.size), npair)
+        pstart = np.cumsum(npair) - npair
+        pe = order[np.arange(pi.size) - pstart[pi] + start_e[g_sel][pi]]
+        # per crossing vehicle and main lane (Traffic._conflict_times), then per pair
+        s, v, vd = c[CS, sel], c[CV, sel], c[CVDES, sel]
+        lane_lo, lane_hi = self._lane_intervals(sel, sel_sc, sel_j)
+        s2 = s[:, None]
+        t_in_l = travel_time(np.maximum(lane_lo - s2, 0.0), v[:, None], COMFORT_ACC_MAX, vd[:, None])
+        t_out_l = travel_time(np.maximum(lane_hi - s2, 0.0), v[:, None], self.cross_acc, vd[:, None])
+        pl = e_lane[pe]
+        flat = pi * L + pl
+        t_in = t_in_l.ravel()[flat]
+        t_out = t_out_l.ravel()[flat]
+        s_lo = lane_lo.ravel()[flat]
+        s_p = s[pi]
+        d_out = lane_hi.ravel()[flat] - s_p
+        pair_idx = ((g_sel[pi] * L + self.c_lane[sel][pi]) * L) + pl
+        lo = self.pair_lo.ravel()[pair_idx]
+        hi = self.pair_hi.ravel()[pair_idx]
+        ex, ev, evmax = e_x[pe], e_v[pe], e_vmax[pe]
+        half = 0.5 * e_len[pe]
+        fwd = e_dir[pe] > 0.0
+        a_in = np.where(fwd, lo - (ex + half), (ex - half) - hi)
+        a_out = np.where(fwd, hi - (ex - half), (ex + half) - lo)
+        ratio = e_v / np.maximum(e_vmax, 0.01)
+        ratio *= ratio
+        acc_e = np.maximum(e_acc * (1.0 - ratio * ratio), np.minimum(self.main_acc, e_acc))
+        t_arr = travel_time(np.maximum(a_in, 0.0), ev, acc_e[pe], evmax)
+        t_clear = np.where(ev > 0.5, np.maximum(a_out, 0.0) / np.maximum(ev, 0.5), np.inf)
+        relevant = (d_out > 0.0) & (a_out > 0.0)
+        can_stop = a_in > ev * ev / (2.0 * e_brake[pe]) + STOP_ROOM
+        gm_ = self.gap_margin
+        # commits: a vehicle near its stop line with the gap in every stream
+        cand = near[sel]
+        if _any(cand):
+            ok = (t_arr >= t_out + gm_) | (t_clear <= t_in - gm_) | ~relevant
+            fails = np.bincount(pi[~ok], minlength=sel.size)
+            c[CCOMMIT, sel[cand & (fails == 0)]] = 1.0
+        moving = on_road[sel]
+        if _any(moving):
+            mp = moving[pi]
+            pim = pi[mp]
+            hold_old = c[CHOLD, sel]
+            held = np.isfinite(hold_old)
+            mm_ = np.where(held, gm_, 0.5 * gm_)[pim]
+            ahead = s_lo[mp] > s_p[mp] - 0.5
+            conflict = (
+                relevant[mp]
+                & ahead
+                & (t_arr[mp] < t_out[mp] + mm_)
+                & (t_clear[mp] > t_in[mp] - mm_)
+                & ~can_stop[mp]
+            )
+            hold = np.full(sel.size, np.inf)
+            np.minimum.at(hold, pim[conflict], s_lo[mp][conflict])
+            new = np.where(held & np.isfinite(hold), np.minimum(hold_old, hold), hold)
+            mi = moving.nonzero()[0]
+            c[CHOLD, sel[mi]] = new[mi]
+
+    def _crossing_obstacles(self) -> tuple[np.ndarray, np.ndarray]:
+        """``Traffic._crossing_obstacles`` of all scenes: (global lane ``scene * n_lanes + lane``, s)."""
+        c = self.C
+        if not c.shape[1]:
+            return _NO_INT, _NO_FLOAT
+        L, J, n = self.n_lanes, self.n_junctions, self.lanes
+        csc, cj, cl = self.c_sc, self.c_j, self.c_lane
+        busy = (c[CCOMMIT] > 0.0) & (c[CS] - 0.5 * c[CLEN] < self.j_exit[csc, cj, cl])
+        if not _any(busy):
+            return _NO_INT, _NO_FLOAT
+        bi = busy.nonzero()[0]
+        b_sc, b_j = csc[bi], cj[bi]
+        s_lo, s_hi = self._lane_intervals(bi, b_sc, b_j)
+        s = c[CS, bi][:, None]
+        reach = s + c[CV, bi][:, None] * self.obstacle_lookahead + 1.0
+        reach = np.minimum(reach, c[CHOLD, bi][:, None])
+        inside = (reach > s_lo) & (s < s_hi)
+        rows, pair_lanes = inside.nonzero()
+        if not rows.size:
+            return _NO_INT, _NO_FLOAT
+        g = b_sc * J + b_j
+        # every lane band a busy vehicle of the junction is (about to be) in ...
+        flag = np.zeros(self.n_scenes * J * L, dtype=bool)
+        flag[g[rows] * L + pair_lanes] = True
+        gl = flag.nonzero()[0]
+        g_l, lanes = gl // L, gl % L
+        lane_s = np.where(lanes < n, self.lane_lo.ravel()[gl], -self.lane_hi.ravel()[gl])
+        # ... and each crossing lane's own conflict area in it
+        pidx = (g[rows] * L + cl[bi][rows]) * L + pair_lanes
+        pair_s = np.where(pair_lanes < n, self.pair_lo.ravel()[pidx], -self.pair_hi.ravel()[pidx])
+        glanes = np.concatenate([(g_l // J) * L + lanes, b_sc[rows] * L + pair_lanes])
+        return glanes, np.concatenate([lane_s, pair_s])
+
+    def _stream_crossing(self, spawn: np.ndarray) -> None:
+        """``Traffic._stream_crossing`` of the scenes ``spawn``: arrivals (Python, rng) only where due."""
+        r = self.cross_length
+        due = (self.time[:, None, None] >= self.next_arrival) & (self.active & spawn[:, None])[:, :, None]
+        new: list[tuple[int, np.ndarray, int, int]] = []
+        touched = np.zeros(self.n_scenes, dtype=bool)
+        if _any(due.ravel()):
+            c = self.C
+            for k, j, lane in zip(*(a.tolist() for a in due.nonzero())):
+                tr = self._tr[k]
+                v_des, length, width, off = tr._draw_vehicle()
+                s0 = -r + length / 2
+                v0 = v_des
+                sel = ((self.c_sc == k) & (self.c_j == j) & (self.c_lane == lane)).nonzero()[0]
+                if sel.size:
+                    rear = c[CS, sel] - 0.5 * c[CLEN, sel]
+                    i = int(np.argmin(rear))
+                    if rear[i] - length < s0 + DISTANCE_WANTED:
+                        continue
+                    v0 = min(v_des, float(c[CV, sel[i]]))
+                jn = tr.geometry.junctions[j]
+                new.append((k, crossing_column(jn, lane, s0, v0, v_des, length, width, off), j, lane))
+                self.next_arrival[k, j, lane] += tr._headway(tr.cross_flow[j, lane])
+                touched[k] = True
+        c = self.C
+        gone = spawn[self.c_sc] & (c[CS] - 0.5 * c[CLEN] > r)
+        if _any(gone):
+            touched[self.c_sc[gone]] = True
+        if new or _any(gone):
+            keep = ~gone
+            self.C = np.concatenate([c[:, keep]] + [col for _, col, _, _ in new], axis=1)
+            self.c_j = np.concatenate([self.c_j[keep], np.array([j for _, _, j, _ in new], dtype=np.int64)])
+            self.c_lane = np.concatenate([self.c_lane[keep], np.array([ln for _, _, _, ln in new], dtype=np.int64)])
+            c_sc = np.concatenate([self.c_sc[keep], np.array([k for k, _, _, _ in new], dtype=np.int64)])
+            if new:
+                order = c_sc.argsort(kind="stable")
+                self.C = self.C[:, order]
+                self.c_j = self.c_j[order]
+                self.c_lane = self.c_lane[order]
+                c_sc = c_sc[order]
+            self.c_sc = c_sc
+            self.cdirty |= touched
+
+    # ------------------------------------------------------------------ streaming window
+    def _pending(self, k: int, lane: int, edge: int) -> tuple[float, float, float, float, float]:
+        """``Traffic._pending`` on the batch's pending table (a draw from the scene's rng if none is cached)."""
+        if self.pend_ok[k, lane, edge]:
+            return tuple(self.pend[k, lane, edge].tolist())
+        tr = self._tr[k]
+        v_des, length, width, off = tr._draw_vehicle()
+        cand = (v_des, length, width, off, tr._spacing(v_des, length, tr.flow[lane]))
+        self.pend[k, lane, edge] = cand
+        self.pend_ok[k, lane, edge] = True
+        return cand
+
+    def _stream(self, x: np.ndarray, phase: np.ndarray) -> None:
+        L, n_sc = self.n_lanes, self.n_scenes
+        lo, hi = x - self.behind, x + self.ahead
+        m = self.M
+        sc = self.m_sc
+        if m.shape[1]:
+            out = phase[sc] & ((m[X] < lo[sc]) | (m[X] > hi[sc]))
+            if _any(out):
+                keep = ~out
+                self.M = m = m[:, keep]
+                self.m_lane = self.m_lane[keep]
+                self.m_sc = sc = sc[keep]
+        nm = m.shape[1]
+        # per (scene, lane) group: the vehicles in it (target or present lane) and the ego in its lane
+        vi = phase[sc].nonzero()[0]
+        lane_now = self._lane_now_at(vi)
+        lt = self.m_lane[vi]
+        chg = (lane_now != lt).nonzero()[0]
+        base = sc[vi] * L
+        gi = [base + lt, base[chg] + lane_now[chg]]
+        ii = [vi, vi[chg]]
+        xs = [m[X, vi], m[X, vi[chg]]]
+        vs = [m[V, vi], m[V, vi[chg]]]
+        ek = (phase & self.ego_in).nonzero()[0]
+        if ek.size:
+            ego_lane = np.minimum(np.maximum(np.floor(-self.ego_y[ek] / self.lane_width).astype(np.int64), 0), self.lanes - 1)
+            gi.append(ek * L + ego_lane)
+            ii.append(np.full(ek.size, nm, dtype=np.int64))
+            xs.append(x[ek])
+            vs.append(self.ego_v[ek])
+        gi_a = np.concatenate(gi)
+        order = (gi_a * (nm + 1) + np.concatenate(ii)).argsort()
+        gs = gi_a[order]
+        xs_a = np.concatenate(xs)[order]
+        vs_a = np.concatenate(vs)[order]
+        has = np.zeros(n_sc * L, dtype=bool)
+        x_min = np.zeros(n_sc * L)
+        x_max = np.zeros(n_sc * L)
+        v_min = np.zeros(n_sc * L)
+        v_max = np.zeros(n_sc * L)
+        starts = _group_firsts(gs)
+        if starts.size:
+            groups = gs[starts]
+            has[groups] = True
+            gmin = np.minimum.reduceat(xs_a, starts)
+            gmax = np.maximum.reduceat(xs_a, starts)
+            rep = np.repeat(np.arange(starts.size), np.diff(np.append(starts, gs.size)))
+            for value, stat, vout in ((gmin, x_min, v_min), (gmax, x_max, v_max)):
+                pos = (xs_a == value[rep]).nonzero()[0]
+                first = pos[_group_firsts(rep[pos])]  # argmin / argmax: the first occurrence
+                stat[groups] = value
+                vout[groups] = vs_a[first]
+        has = has.reshape(n_sc, L)
+        x_min, x_max = x_min.reshape(n_sc, L), x_max.reshape(n_sc, L)
+        pend, ok = self.pend, self.pend_ok
+        need = ~has | ~ok[:, :, 0] | ~ok[:, :, 1]
+        need |= x_min - pend[:, :, 0, 4] >= lo[:, None]
+        need |= x_max + pend[:, :, 1, 4] <= hi[:, None]
+        need &= phase[:, None] & (self.flow > 0)
+        if not _any(need.ravel()):
+            return
+        v_min, v_max = v_min.reshape(n_sc, L), v_max.reshape(n_sc, L)
+        cols_all, lanes_all, sc_all = [], [], []
+        for k in np.flatnonzero(_any(need, axis=1)).tolist():
+            cols, lanes = self._spawn_scene(
+                k, need[k].nonzero()[0].tolist(), float(lo[k]), float(hi[k]), has[k], x_min[k], v_min[k], x_max[k], v_max[k]
+            )
+            if cols is not None:
+                cols_all.append(cols)
+                lanes_all.append(lanes)
+                sc_all.append(np.full(lanes.size, k, dtype=np.int64))
+        if cols_all:
+            M = np.concatenate([self.M] + cols_all, axis=1)
+            m_lane = np.concatenate([self.m_lane] + lanes_all)
+            m_sc = np.concatenate([self.m_sc] + sc_all)
+            order = m_sc.argsort(kind="stable")
+            self.M, self.m_lane, self.m_sc = M[:, order], m_lane[order], m_sc[order]
+
+    def _lane_now_at(self, idx: np.ndarray) -> np.ndarray:
+        m = self.M[:, idx]
+        n = self.lanes
+        k_now = np.floor(m[Y] * m[DIR] * (-1.0 / self.lane_width)).astype(np.int64)
+        np.minimum(np.maximum(k_now, 0, out=k_now), n - 1, out=k_now)
+        k_now += (m[DIR] < 0.0) * n
+        return k_now
+
+    def _spawn_scene(self, k, lanes_needed, lo, hi, has, x_min_a, v_min_a, x_max_a, v_max_a):
+        """The body of ``Traffic._stream``'s lane loop for the lanes of scene ``k`` that spawn or draw
+        (the other lanes make no rng call there), then its junction filter and timer draw."""
+        tr = self._tr[k]
+        rng = tr.rng
+        new: list[tuple] = []
+        new_lane: list[int] = []
+        ok = self.pend_ok
+        for lane in lanes_needed:
+            forward = self.lane_dir[lane] > 0
+            if not has[lane]:
+                v_des, length, width, off, spacing = self._pending(k, lane, 0)
+                ok[k, lane, 0] = False
+                x = lo + rng.uniform(0.0, 1.0) * spacing
+                new.append((x, 0.0, v_des, v_des, length, width, off))
+                new_lane.append(lane)
+                x_min = x_max = x
+                v_min = v_max = v_des
+            else:
+                x_min, v_min = float(x_min_a[lane]), float(v_min_a[lane])
+                x_max, v_max = float(x_max_a[lane]), float(v_max_a[lane])
+            while True:  # rear edge
+                v_des, length, width, off, spacing = self._pending(k, lane, 0)
+                x = x_min - spacing
+                if x < lo:
+                    break
+                ok[k, lane, 0] = False
+                v0 = min(v_des, v_min) if forward else v_des
+                new.append((x, 0.0, v0, v_des, length, width, off))
+                new_lane.append(lane)
+                x_min, v_min = x, v0
+            while True:  # front edge
+                v_des, length, width, off, spacing = self._pending(k, lane, 1)
+                x = x_max + spacing
+                if x > hi:
+                    break
+                ok[k, lane, 1] = False
+                v0 = v_des if forward else min(v_des, v_max)
+                new.append((x, 0.0, v0, v_des, length, width, off))
+                new_lane.append(lane)
+                x_max, v_max = x, v0
+        if new and _any(self.active[k]):
+            xs_new = np.array([row[0] for row in new])
+            keep = np.ones(xs_new.size, dtype=bool)
+            for lo_j, hi_j in self.j_box[k][self.active[k]]:
+                keep &= (xs_new < lo_j - JUNCTION_WINDOW_MARGIN) | (xs_new > hi_j + JUNCTION_WINDOW_MARGIN)
+            new = [row for row, kk in zip(new, keep) if kk]
+            new_lane = [lane for lane, kk in zip(new_lane, keep) if kk]
+        if not new:
+            return None, None
+        cols = np.zeros((N_MAIN_FIELDS, len(new)))
+        cols[[X, Y, V, VDES, LEN, WID, OFF]] = np.array(new).T
+        lanes = np.array(new_lane, dtype=np.int64)
+        cols[Y] = self.lane_y[lanes] + cols[OFF]
+        cols[DIR] = self.lane_dir[lanes]
+        cols[TIMER] = rng.uniform(0.0, LANE_CHANGE_DELAY, size=len(new))
+        return cols, lanes
+
+
+assert N_CROSS_FIELDS == 13  # the crossing rows used above
