@@ -34,7 +34,6 @@ those run Python code, with the same sequence of rng calls as ``Traffic``.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -141,6 +140,7 @@ class BatchedTraffic:
         self.lane_dir = t0.lane_dir.copy()
         self.n_junctions = len(g0.junctions)
         self.n_scenes = n_sc = len(scenes)
+        self._io_acc = np.array([COMFORT_ACC_MAX, self.cross_acc])[:, None, None]
         L, J = self.n_lanes, self.n_junctions
         self._tr: list[Traffic] = [t0] * n_sc
         self.flow = np.zeros((n_sc, L))
@@ -195,6 +195,7 @@ class BatchedTraffic:
         self.next_arrival[k] = tr.next_arrival
         self.active[k] = tr.active
         js = g.junctions
+        J_ = len(js)
         if js:
             self.j_x[k] = [jn.x for jn in js]
             self.j_sin[k] = [jn.sin for jn in js]
@@ -218,6 +219,10 @@ class BatchedTraffic:
             self.pend[k, lane, edge] = cand
             self.pend_ok[k, lane, edge] = True
         self.cdirty[k] = tr._cross_dirty
+        self._hi_max = self.pair_hi.max(axis=2) if J_ else self.pair_hi.sum(axis=2)
+        self._lo_min = self.pair_lo.min(axis=2) if J_ else self.pair_lo.sum(axis=2)
+        self._pair_lo_flat = self.pair_lo.ravel()
+        self._pair_hi_flat = self.pair_hi.ravel()
         if tr.crossing_enabled and tr._obstacles[0].size:
             raise ValueError(f"scene {k}: a Traffic with crossing obstacles already computed is not supported")
         return tr.main.copy(), tr.lane.copy()
@@ -343,87 +348,95 @@ class BatchedTraffic:
         # set_ego
         self.ego_y = y.copy()
         self.ego_v = np.array(u, dtype=np.float64)
-        self.ego_in = (-self.half_width <= y) & (y <= 0.0)
+        self.ego_in = ego_in = (-self.half_width <= y) & (y <= 0.0)
         self.time += self.dt
         self.steps += 1
         phase = self.streaming & (self.steps % self.spawn_interval == 0)
-        lane_now = self._lane_now()
+        pool = self._pool(x, y, v_along, length, v_des, ego_in)
         if _any(self.crossing_enabled):
-            self._step_crossing(x, y, v_along, length, v_des, phase, lane_now)
+            self._step_crossing(x, phase, pool)
         if self.M.shape[1]:
-            self._step_main(x, v_along, length, v_des, lane_now)
+            self._step_main(pool)
         if _any(phase):
             self._stream(x, phase)
 
-    def _lane_now(self) -> np.ndarray:
+    def _pool(self, x, y, v_along, length, v_des, ego_in):
+        """Main-road entries of all scenes (Traffic._entries without the obstacles, which come later
+        in the step): every vehicle in its present lane, a lane-changing one also in its target lane,
+        the ego in every lane its footprint (plus a margin) overlaps, scene by scene in Traffic's order."""
         m = self.M
+        sc = self.m_sc
         n = self.lanes
-        k_now = np.floor(m[Y] * m[DIR] * (-1.0 / self.lane_width)).astype(np.int64)
-        np.minimum(np.maximum(k_now, 0, out=k_now), n - 1, out=k_now)
-        k_now += (m[DIR] < 0.0) * n
-        return k_now
-
-    def _ego_lanes(self, y: np.ndarray, scenes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Per scene of ``scenes`` (ego in its lanes): the first and last lane its footprint overlaps."""
-        w, hw = self.lane_width, self.ego_half_width
-        ys = y[scenes]
-        k_lo = np.maximum(np.floor(-(ys + hw) / w).astype(np.int64), 0)
-        k_hi = np.minimum(np.floor(-(ys - hw) / w).astype(np.int64), self.lanes - 1)
-        return k_lo, k_hi
-
-    @staticmethod
-    def _expand(k_lo: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(row, value) of ``k_lo[row] + 0 .. count[row] - 1`` for every row."""
-        rows = np.repeat(np.arange(count.size), count)
-        start = np.cumsum(count) - count
-        return rows, k_lo[rows] + (np.arange(rows.size) - start[rows])
+        lane_t = self.m_lane
+        direction = m[DIR]
+        lane_now = np.floor(m[Y] * direction * (-1.0 / self.lane_width)).astype(np.int64)
+        np.minimum(np.maximum(lane_now, 0, out=lane_now), n - 1, out=lane_now)
+        lane_now += (direction < 0.0) * n
+        ch = (lane_now != lane_t).nonzero()[0]
+        xm, v, length_m, vdes_m = m[X], m[V], m[LEN], m[VDES]
+        ego_sc = ego_in.nonzero()[0]
+        if ego_sc.size:
+            w, hw = self.lane_width, self.ego_half_width
+            ys = y[ego_sc]
+            k_lo = np.maximum(np.floor(-(ys + hw) / w).astype(np.int64), 0)
+            k_hi = np.minimum(np.floor(-(ys - hw) / w).astype(np.int64), n - 1)
+            count = k_hi - k_lo + 1
+            rows = np.repeat(np.arange(count.size), count)
+            start = np.cumsum(count) - count
+            e_k = ego_sc[rows]
+            p_sc = np.concatenate([sc, sc[ch], e_k])
+            p_lane = np.concatenate([lane_now, lane_t[ch], k_lo[rows] + (np.arange(rows.size) - start[rows])])
+            p_x = np.concatenate([xm, xm[ch], x[e_k]])
+            p_v = np.concatenate([v, v[ch], v_along[e_k]])
+            p_len = np.concatenate([length_m, length_m[ch], length[e_k]])
+            p_vdes = np.concatenate([vdes_m, vdes_m[ch], v_des[e_k]])
+            p_dir = np.concatenate([direction, direction[ch], np.ones(rows.size)])
+        else:
+            p_sc = np.concatenate([sc, sc[ch]])
+            p_lane = np.concatenate([lane_now, lane_t[ch]])
+            p_x = np.concatenate([xm, xm[ch]])
+            p_v = np.concatenate([v, v[ch]])
+            p_len = np.concatenate([length_m, length_m[ch]])
+            p_vdes = np.concatenate([vdes_m, vdes_m[ch]])
+            p_dir = np.concatenate([direction, direction[ch]])
+        n_veh = sc.size
+        return {
+            "lane_now": lane_now,
+            "ch": ch,
+            "n_veh": n_veh,
+            "sc": p_sc,
+            "lane": p_lane,
+            "x": p_x,
+            "v": p_v,
+            "len": p_len,
+            "vdes": p_vdes,
+            "dir": p_dir,
+            "ego_from": n_veh + ch.size,
+        }
 
     # ------------------------------------------------------------------ main road
-    def _step_main(self, x, v_along, length, v_des, lane_now) -> None:
+    def _step_main(self, pool) -> None:
         m = self.M
         dt = self.dt
         L = self.n_lanes
         sc = self.m_sc
-        lane_t = self.m_lane
+        lane_now, ch, nv = pool["lane_now"], pool["ch"], pool["n_veh"]
         direction = m[DIR]
         s = m[X] * direction
-        changing = lane_now != lane_t
-        ch = changing.nonzero()[0]
         v, v_des_m, length_m = m[V], m[VDES], m[LEN]
-        # entries: vehicles, copies of lane-changing ones, egos, obstacles (within a scene in Traffic's order)
-        parts_sc = [sc, sc[ch]]
-        parts_lane = [lane_now, lane_t[ch]]
-        parts_s = [s, s[ch]]
-        parts_v = [v, v[ch]]
-        parts_len = [length_m, length_m[ch]]
-        parts_vdes = [v_des_m, v_des_m[ch]]
-        ego_sc = self.ego_in.nonzero()[0]
-        if ego_sc.size:
-            k_lo, k_hi = self._ego_lanes(self.ego_y, ego_sc)
-            rows, lanes = self._expand(k_lo, k_hi - k_lo + 1)
-            e_k = ego_sc[rows]
-            parts_sc.append(e_k)
-            parts_lane.append(lanes)
-            parts_s.append(x[e_k])
-            parts_v.append(v_along[e_k])
-            parts_len.append(length[e_k])
-            parts_vdes.append(v_des[e_k])
-        n_real = sum(p.size for p in parts_sc)
+        n_real = pool["sc"].size
         obs_lane, obs_s = self._obs
         if obs_s.size:
             zeros = np.zeros(obs_s.size)
-            parts_sc.append(obs_lane // L)
-            parts_lane.append(obs_lane % L)
-            parts_s.append(obs_s)
-            parts_v.append(zeros)
-            parts_len.append(zeros)
-            parts_vdes.append(zeros)
-        e_sc = np.concatenate(parts_sc)
-        e_loc = np.concatenate(parts_lane)
-        e_s = np.concatenate(parts_s)
-        e_v = np.concatenate(parts_v)
-        e_len = np.concatenate(parts_len)
-        e_vdes = np.concatenate(parts_vdes)
+            e_sc = np.concatenate([pool["sc"], obs_lane // L])
+            e_loc = np.concatenate([pool["lane"], obs_lane % L])
+            e_s = np.concatenate([pool["x"] * pool["dir"], obs_s])
+            e_v = np.concatenate([pool["v"], zeros])
+            e_len = np.concatenate([pool["len"], zeros])
+            e_vdes = np.concatenate([pool["vdes"], zeros])
+        else:
+            e_sc, e_loc, e_v, e_len, e_vdes = pool["sc"], pool["lane"], pool["v"], pool["len"], pool["vdes"]
+            e_s = pool["x"] * pool["dir"]
         e_lane = e_sc * L + e_loc
         n_e = e_sc.size
         key = np.empty(n_e, dtype=np.complex128)
@@ -442,30 +455,45 @@ class BatchedTraffic:
             ok &= e_lane[lead] == q_sc * L + q_lane
             return lead, ok, idx
 
-        lead, ok, _ = leader(sc, lane_now, s)
+        # every vehicle (and the copy of a lane-changing one) is an entry with its query's key: its
+        # leader is the next entry in the sorted order unless keys repeat (then as Traffic: searchsorted)
+        nch = ch.size
+        if _any(sk[1:] == sk[:-1]):
+            idx_all = sk.searchsorted(key[: nv + nch], side="right")
+        else:
+            inv = np.empty(n_e, dtype=np.int64)
+            inv[order] = np.arange(n_e)
+            idx_all = inv[: nv + nch] + 1
+        lead_all = order[np.minimum(idx_all, n_e - 1)]
+        ok_all = (idx_all < n_e) & (e_lane[lead_all] == e_lane[: nv + nch])
+        lead, ok = lead_all[:nv], ok_all[:nv]
         inter = idm_interaction(v, e_s[lead] - s, e_v[lead], 0.5 * (e_len[lead] + length_m))
         inter *= ok
-        if ch.size:
-            lead_t, ok_t, idx_t = leader(sc, lane_t, s)
-            hl_t = 0.5 * (e_len[lead_t] + length_m)
-            d_t = e_s[lead_t] - s
-            inter_t = idm_interaction(v, d_t, e_v[lead_t], hl_t)
-            inter_t *= ok_t & changing
-            np.maximum(inter, inter_t, out=inter)
+        if nch:
+            # while changing lane: the leaders of both lanes count (the smaller acceleration)
+            lead_t, ok_t, idx_t = lead_all[nv:], ok_all[nv:], idx_all[nv:]
+            s_c, len_c = s[ch], length_m[ch]
+            hl_t = 0.5 * (e_len[lead_t] + len_c)
+            d_t = e_s[lead_t] - s_c
+            inter_t = idm_interaction(v[ch], d_t, e_v[lead_t], hl_t)
+            inter_t *= ok_t
+            inter[ch] = np.maximum(inter[ch], inter_t)
+            # abort a lane change that would end overlapping a vehicle of the target lane
             fpos = idx_t - 2
             fol_t = order[np.maximum(fpos, 0)]
-            fol_ok = (fpos >= 0) & (e_lane[fol_t] == sc * L + lane_t) & (fol_t < n_real)
-            abort = changing & (
-                (ok_t & (d_t < hl_t)) | (fol_ok & (s - e_s[fol_t] < 0.5 * (e_len[fol_t] + length_m)))
-            )
+            fol_ok = (fpos >= 0) & (e_lane[fol_t] == e_lane[nv : nv + nch]) & (fol_t < n_real)
+            abort = (ok_t & (d_t < hl_t)) | (fol_ok & (s_c - e_s[fol_t] < 0.5 * (e_len[fol_t] + len_c)))
             if _any(abort):
-                self.m_lane[abort] = lane_now[abort]
+                ab = ch[abort]
+                self.m_lane[ab] = lane_now[ab]
 
         acc = idm_free(v, v_des_m)
         acc -= inter
         m[TIMER] += dt
         mobil_now = self.steps % MOBIL_CHECK_STEPS == 0
         if _any(mobil_now):
+            changing = np.zeros(nv, dtype=bool)
+            changing[ch] = True
             fire = mobil_now[sc] & (m[TIMER] > LANE_CHANGE_DELAY) & ~changing
             if _any(fire):
                 m[TIMER, fire] = 0.0
@@ -484,6 +512,7 @@ class BatchedTraffic:
         m[V] = v_new
         m[X] += direction * v_new * dt
         y_target = self.lane_y[self.m_lane] + m[OFF]
+        # bounded lateral speed, and no sideways motion without forward motion (|vy| <= 0.25 v)
         vy_max = np.minimum(0.25 * v_new, self.lat_speed)
         vy = np.minimum(np.maximum((y_target - m[Y]) * (1.0 / self.lat_tau), -vy_max), vy_max)
         m[VY] = vy
@@ -500,35 +529,40 @@ class BatchedTraffic:
         vdes_i = m[VDES, idx]
         len_i = m[LEN, idx]
         a_cur = acc[idx]
-        best_gain = np.full(idx.size, -np.inf)
-        best_lane = cur.copy()
-        for side in (-1, 1):
-            cand = cur + side
-            valid = (cand >= base) & (cand < base + n)
-            if not _any(valid):
-                continue
-            cand_c = np.where(valid, cand, cur)
-            pre, pre_ok, pos = leader(sc_i, cand_c, s_i)
-            fol_pos = pos - 1
-            fol = order[np.maximum(fol_pos, 0)]
-            fol_ok = (fol_pos >= 0) & (e_lane[fol] == sc_i * L + cand_c) & (fol < n_real)
-            hl_f = 0.5 * (len_i + e_len[fol])
-            d_f = s_i - e_s[fol]
-            a_fol = idm_acceleration(e_v[fol], e_vdes[fol], d_f, v_i, True, hl_f)
-            safe = ~fol_ok | (a_fol >= -LANE_CHANGE_MAX_BRAKING_IMPOSED)
-            hl_p = 0.5 * (len_i + e_len[pre])
-            d_p = e_s[pre] - s_i
-            safe &= ~pre_ok | (d_p > hl_p)
-            safe &= ~fol_ok | (d_f > hl_f)
-            a_new = idm_acceleration(v_i, vdes_i, d_p, e_v[pre], pre_ok, hl_p)
-            gain = a_new - a_cur
-            take = valid & safe & (gain >= LANE_CHANGE_MIN_ACC_GAIN) & (gain > best_gain)
-            best_gain = np.where(take, gain, best_gain)
-            best_lane = np.where(take, cand, best_lane)
-        self.m_lane[idx] = best_lane
+        # both sides in one pass: rows 0 .. k-1 the left neighbour lane (side -1), then the right one
+        k = idx.size
+        cur2 = np.concatenate([cur, cur])
+        cand = cur2 + np.repeat([-1, 1], k)
+        base2 = np.concatenate([base, base])
+        valid = (cand >= base2) & (cand < base2 + n)
+        cand_c = np.where(valid, cand, cur2)
+        sc2 = np.concatenate([sc_i, sc_i])
+        s2 = np.concatenate([s_i, s_i])
+        v2 = np.concatenate([v_i, v_i])
+        len2 = np.concatenate([len_i, len_i])
+        pre, pre_ok, pos = leader(sc2, cand_c, s2)
+        fol_pos = pos - 1
+        fol = order[np.maximum(fol_pos, 0)]
+        fol_ok = (fol_pos >= 0) & (e_lane[fol] == sc2 * L + cand_c) & (fol < n_real)
+        # safety: the new follower must not brake harder than the limit
+        hl_f = 0.5 * (len2 + e_len[fol])
+        d_f = s2 - e_s[fol]
+        a_fol = idm_acceleration(e_v[fol], e_vdes[fol], d_f, v2, True, hl_f)
+        safe = ~fol_ok | (a_fol >= -LANE_CHANGE_MAX_BRAKING_IMPOSED)
+        # no overlap with the new leader
+        hl_p = 0.5 * (len2 + e_len[pre])
+        d_p = e_s[pre] - s2
+        safe &= ~pre_ok | (d_p > hl_p)
+        safe &= ~fol_ok | (d_f > hl_f)
+        a_new = idm_acceleration(v2, np.concatenate([vdes_i, vdes_i]), d_p, e_v[pre], pre_ok, hl_p)
+        gain = a_new - np.concatenate([a_cur, a_cur])
+        take = valid & safe & (gain >= LANE_CHANGE_MIN_ACC_GAIN)
+        take_l, take_r = take[:k], take[k:]
+        take_r &= ~take_l | (gain[k:] > gain[:k])  # the right lane only with a strictly larger gain
+        self.m_lane[idx] = np.where(take_r, cand[k:], np.where(take_l, cand[:k], cur))
 
     # ------------------------------------------------------------------ crossing traffic
-    def _step_crossing(self, x, y, v_along, length, v_des, phase, lane_now) -> None:
+    def _step_crossing(self, x, phase, pool) -> None:
         L, J = self.n_lanes, self.n_junctions
         enabled = self.crossing_enabled
         upd = enabled & phase
@@ -570,7 +604,7 @@ class BatchedTraffic:
             decide = self.steps % JUNCTION_DECISION_STEPS == 0
             cand = (near | on_road) & decide[csc]
             if _any(cand):
-                self._decide(cand.nonzero()[0], near, on_road, x, y, v_along, length, v_des, lane_now)
+                self._decide(cand.nonzero()[0], near, on_road, pool)
             hold = c[CHOLD]
             uncommitted = c[CCOMMIT] == 0.0
             if _any(uncommitted):
@@ -632,72 +666,54 @@ class BatchedTraffic:
         b = (rel + ext[:, None]) / sigma
         return np.minimum(a, b), np.maximum(a, b)
 
-    def _decide(self, sel, near, on_road, x, y, v_along, length, v_des, lane_now) -> None:
+    def _decide(self, sel, near, on_road, pool) -> None:
         """Gap acceptance (commit) and holds of crossing vehicles ``sel`` of all deciding scenes at once."""
         L, J = self.n_lanes, self.n_junctions
         c = self.C
-        m = self.M
         n_groups = self.n_scenes * J
         sel_sc, sel_j = self.c_sc[sel], self.c_j[sel]
         g_sel = sel_sc * J + sel_j
         needed = np.zeros(n_groups, dtype=bool)
         needed[g_sel] = True
-        # stream entries of every needed (scene, junction): main-road vehicles near it (a lane-changing
-        # one in both lanes) and the ego in every lane its footprint overlaps
-        parts = []
-        if m.shape[1]:
-            xm = m[X][:, None]
-            jx = self.j_x[self.m_sc]
-            gm = self.m_sc[:, None] * J + np.arange(J)
-            inr = (xm > jx - STREAM_RANGE) & (xm < jx + STREAM_RANGE) & needed[gm]
-            vi, jj = inr.nonzero()
-            g_e = gm[vi, jj]
-            ln, lt = lane_now[vi], self.m_lane[vi]
-            ch = (ln != lt).nonzero()[0]
-            idx = np.concatenate([vi, vi[ch]])
-            ev = m[V, idx]
-            parts.append(
-                (
-                    np.concatenate([g_e, g_e[ch]]),
-                    np.concatenate([ln, lt[ch]]),
-                    m[X, idx],
-                    m[LEN, idx],
-                    ev,
-                    np.maximum(m[VDES, idx], ev),
-                    m[DIR, idx],
-                    np.full(idx.size, YIELD_BRAKING),
-                    np.full(idx.size, COMFORT_ACC_MAX),
-                )
-            )
-        gn = needed.nonzero()[0]
-        gk, gj = gn // J, gn % J
-        jx = self.j_x[gk, gj]
-        xe = x[gk]
-        ego_ok = self.ego_in[gk] & (jx - STREAM_RANGE < xe) & (xe < jx + STREAM_RANGE)
-        if _any(ego_ok):
-            gn, gk = gn[ego_ok], gk[ego_ok]
-            k_lo, k_hi = self._ego_lanes(y, gk)
-            rows, lanes = self._expand(k_lo, k_hi - k_lo + 1)
-            ek = gk[rows]
-            ones = np.ones(rows.size)
-            parts.append(
-                (
-                    gn[rows],
-                    lanes,
-                    x[ek],
-                    length[ek],
-                    np.maximum(v_along[ek], 0.0),
-                    np.maximum(v_along[ek], v_des[ek]),
-                    ones,
-                    np.full(rows.size, EGO_YIELD_BRAKING),
-                    np.full(rows.size, AX_MAX),
-                )
-            )
-        if parts:
-            e_g, e_lane, e_x, e_len, e_v, e_vmax, e_dir, e_brake, e_acc = (np.concatenate(f) for f in zip(*parts))
-        else:
-            e_g = e_lane = _NO_INT
-            e_x = e_len = e_v = e_vmax = e_dir = e_brake = e_acc = _NO_FLOAT
+        # stream entries (Traffic._stream_entries) of every needed (scene, junction): the main-road
+        # entries (a lane-changing vehicle in both lanes, the ego in its lanes) near the junction
+        p_sc, p_x = pool["sc"], pool["x"]
+        jx = self.j_x[p_sc]
+        gp = p_sc[:, None] * J + np.arange(J)
+        px = p_x[:, None]
+        inr = (px > jx - STREAM_RANGE) & (px < jx + STREAM_RANGE) & needed[gp]
+        pi_, pj = inr.nonzero()
+        e_g = gp[pi_, pj]
+        e_lane = pool["lane"][pi_]
+        e_x = p_x[pi_]
+        e_len = pool["len"][pi_]
+        ev_raw = pool["v"][pi_]
+        e_v = np.maximum(ev_raw, 0.0)
+        e_vmax = np.maximum(pool["vdes"][pi_], ev_raw)
+        fwd = pool["dir"][pi_] > 0.0
+        # the entry's front / rear along x; an entry already past every conflict area of its lane
+        # (a_out <= 0 for every crossing lane, rounding being monotone) is never relevant: dropped
+        half = 0.5 * e_len
+        front, rear = e_x + half, e_x - half
+        gk = e_g * L + e_lane
+        keep = (np.where(fwd, self._hi_max.ravel()[gk] - rear, front - self._lo_min.ravel()[gk]) > 0.0).nonzero()[0]
+        e_g, e_lane, front, rear, fwd = e_g[keep], e_lane[keep], front[keep], rear[keep], fwd[keep]
+        e_v, e_vmax, pi_ = e_v[keep], e_vmax[keep], pi_[keep]
+        is_ego = pi_ >= pool["ego_from"]
+        e_brake = np.where(is_ego, EGO_YIELD_BRAKING, YIELD_BRAKING)
+        e_acc = np.where(is_ego, AX_MAX, COMFORT_ACC_MAX)
+        # per entry: Traffic._conflict_times's entry terms (and travel_time's) before the pairing
+        ratio = e_v / np.maximum(e_vmax, 0.01)
+        ratio *= ratio
+        acc_e = np.maximum(e_acc * (1.0 - ratio * ratio), np.minimum(self.main_acc, e_acc))
+        v0 = np.maximum(e_v, 0.0)
+        v_top = np.maximum(e_vmax, v0)
+        v0sq = v0 * v0
+        d_acc = (v_top * v_top - v0sq) / (2.0 * acc_e)
+        two_acc = 2.0 * acc_e
+        stop_d = e_v * e_v / (2.0 * e_brake) + STOP_ROOM
+        fast = e_v > 0.5
+        ev_c = np.maximum(e_v, 0.5)
         # pairs (deciding crossing vehicle, entry of its own scene and junction)
         order = e_g.argsort(kind="stable")
         cnt_e = np.bincount(e_g, minlength=n_groups)
@@ -710,30 +726,34 @@ class BatchedTraffic:
         s, v, vd = c[CS, sel], c[CV, sel], c[CVDES, sel]
         lane_lo, lane_hi = self._lane_intervals(sel, sel_sc, sel_j)
         s2 = s[:, None]
-        t_in_l = travel_time(np.maximum(lane_lo - s2, 0.0), v[:, None], COMFORT_ACC_MAX, vd[:, None])
-        t_out_l = travel_time(np.maximum(lane_hi - s2, 0.0), v[:, None], self.cross_acc, vd[:, None])
+        # t_in (at IDM's a_max) and t_out (at crossing_acceleration) in one travel_time call
+        t_io = travel_time(
+            np.maximum(np.stack([lane_lo, lane_hi]) - s2, 0.0), v[:, None], self._io_acc, vd[:, None]
+        )
         pl = e_lane[pe]
         flat = pi * L + pl
-        t_in = t_in_l.ravel()[flat]
-        t_out = t_out_l.ravel()[flat]
+        t_io = t_io.reshape(2, -1)
+        t_in = t_io[0][flat]
+        t_out = t_io[1][flat]
         s_lo = lane_lo.ravel()[flat]
         s_p = s[pi]
         d_out = lane_hi.ravel()[flat] - s_p
-        pair_idx = ((g_sel[pi] * L + self.c_lane[sel][pi]) * L) + pl
-        lo = self.pair_lo.ravel()[pair_idx]
-        hi = self.pair_hi.ravel()[pair_idx]
-        ex, ev, evmax = e_x[pe], e_v[pe], e_vmax[pe]
-        half = 0.5 * e_len[pe]
-        fwd = e_dir[pe] > 0.0
-        a_in = np.where(fwd, lo - (ex + half), (ex - half) - hi)
-        a_out = np.where(fwd, hi - (ex - half), (ex + half) - lo)
-        ratio = e_v / np.maximum(e_vmax, 0.01)
-        ratio *= ratio
-        acc_e = np.maximum(e_acc * (1.0 - ratio * ratio), np.minimum(self.main_acc, e_acc))
-        t_arr = travel_time(np.maximum(a_in, 0.0), ev, acc_e[pe], evmax)
-        t_clear = np.where(ev > 0.5, np.maximum(a_out, 0.0) / np.maximum(ev, 0.5), np.inf)
+        pair_idx = (g_sel * L + self.c_lane[sel])[pi] * L + pl
+        lo = self._pair_lo_flat[pair_idx]
+        hi = self._pair_hi_flat[pair_idx]
+        fw = fwd[pe]
+        a_in = np.where(fw, lo - front[pe], rear[pe] - hi)
+        a_out = np.where(fw, hi - rear[pe], front[pe] - lo)
+        # travel_time(max(a_in, 0), v, acc, v_max) of the entry
+        dist = np.maximum(a_in, 0.0)
+        da = d_acc[pe]
+        v0p = v0[pe]
+        t_arr = (np.sqrt(v0sq[pe] + two_acc[pe] * np.minimum(dist, da)) - v0p) / acc_e[pe]
+        rest = np.maximum(dist - da, 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_arr += np.where(rest > 0.0, rest / v_top[pe], 0.0)
+        t_clear = np.where(fast[pe], np.maximum(a_out, 0.0) / ev_c[pe], np.inf)
         relevant = (d_out > 0.0) & (a_out > 0.0)
-        can_stop = a_in > ev * ev / (2.0 * e_brake[pe]) + STOP_ROOM
         gm_ = self.gap_margin
         # commits: a vehicle near its stop line with the gap in every stream
         cand = near[sel]
@@ -743,21 +763,14 @@ class BatchedTraffic:
             c[CCOMMIT, sel[cand & (fails == 0)]] = 1.0
         moving = on_road[sel]
         if _any(moving):
-            mp = moving[pi]
-            pim = pi[mp]
             hold_old = c[CHOLD, sel]
             held = np.isfinite(hold_old)
-            mm_ = np.where(held, gm_, 0.5 * gm_)[pim]
-            ahead = s_lo[mp] > s_p[mp] - 0.5
-            conflict = (
-                relevant[mp]
-                & ahead
-                & (t_arr[mp] < t_out[mp] + mm_)
-                & (t_clear[mp] > t_in[mp] - mm_)
-                & ~can_stop[mp]
-            )
+            mm_ = np.where(held, gm_, 0.5 * gm_)[pi]
+            conflict = relevant & moving[pi] & (s_lo > s_p - 0.5)
+            conflict &= (t_arr < t_out + mm_) & (t_clear > t_in - mm_)
+            conflict &= ~(a_in > stop_d[pe])  # no room to stop for the crossing vehicle
             hold = np.full(sel.size, np.inf)
-            np.minimum.at(hold, pim[conflict], s_lo[mp][conflict])
+            np.minimum.at(hold, pi[conflict], s_lo[conflict])
             new = np.where(held & np.isfinite(hold), np.minimum(hold_old, hold), hold)
             mi = moving.nonzero()[0]
             c[CHOLD, sel[mi]] = new[mi]
