@@ -89,3 +89,22 @@ def test_batched_traffic_equals_single_scenes(cfg, seeds):
     # the run exercised crossing traffic, obstacles in the main lanes and holds
     assert seen_crossing > 0 and seen_obstacle > 0 and seen_hold > 0
     assert len({int(tr.steps) % 10 for tr in ref}) > 1  # scenes ended at different phases
+
+
+def test_batched_traffic_exact_sort_path(monkeypatch):
+    """The fallback main-road sort (complex key, used when float keys tie) gives the same traffic."""
+    monkeypatch.setattr(BatchedTraffic, "exact_sort_only", True)
+    inits, egos, resets, radius = _record({}, [7, 8, 9], 200)
+    ref = [copy.deepcopy(tr) for tr in inits]
+    bt = BatchedTraffic([copy.deepcopy(tr) for tr in inits])
+    for t in range(200):
+        e = egos[t]
+        for k, tr in enumerate(ref):
+            tr.set_ego(e[k, 1], e[k, 3])
+            tr.step((e[k, 0], e[k, 1], e[k, 2], e[k, 4], e[k, 5]))
+        bt.step(e[:, 0], e[:, 1], e[:, 2], e[:, 3], e[:, 4], e[:, 5])
+        for k, tr in resets.get(t, []):
+            ref[k] = copy.deepcopy(tr)
+            bt.replace(k, copy.deepcopy(tr))
+    for k, tr in enumerate(ref):
+        _assert_same_scene(bt.scene(k), tr, k)

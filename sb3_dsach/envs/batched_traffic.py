@@ -86,7 +86,6 @@ from sb3_dsach.envs.traffic import (
     idm_acceleration,
     idm_free,
     idm_interaction,
-    travel_time,
 )
 
 _any = np.logical_or.reduce
@@ -111,11 +110,14 @@ _SHARED = (
 )
 
 
+_ZERO = np.zeros(1, dtype=np.int64)
+
+
 def _group_firsts(groups: np.ndarray) -> np.ndarray:
     """Start positions of the runs of equal values of a sorted array."""
     if not groups.size:
         return _NO_INT
-    return np.flatnonzero(np.concatenate(([True], groups[1:] != groups[:-1])))
+    return np.concatenate((_ZERO, np.flatnonzero(groups[1:] != groups[:-1]) + 1))
 
 
 class BatchedTraffic:
@@ -124,6 +126,9 @@ class BatchedTraffic:
     :param scenes: N freshly built and populated ``Traffic`` objects of the same config; this
         object takes ownership of their state (their rng, drawn vehicles, flows, junctions).
     """
+
+    #: always take the slower exact path of the main-road sort (the complex key; tests)
+    exact_sort_only = False
 
     def __init__(self, scenes: Sequence[Traffic]) -> None:
         scenes = list(scenes)
@@ -138,9 +143,10 @@ class BatchedTraffic:
         self.half_width = g0.half_width
         self.lane_y = t0.lane_y.copy()
         self.lane_dir = t0.lane_dir.copy()
+        self._lane_dir_list = self.lane_dir.tolist()
         self.n_junctions = len(g0.junctions)
         self.n_scenes = n_sc = len(scenes)
-        self._io_acc = np.array([COMFORT_ACC_MAX, self.cross_acc])[:, None, None]
+        self._io_acc = np.array([COMFORT_ACC_MAX, self.cross_acc])[:, None]
         L, J = self.n_lanes, self.n_junctions
         self._tr: list[Traffic] = [t0] * n_sc
         self.flow = np.zeros((n_sc, L))
@@ -164,7 +170,8 @@ class BatchedTraffic:
         self.ego_y = np.zeros(n_sc)
         self.ego_v = np.zeros(n_sc)
         self.ego_in = np.zeros(n_sc, dtype=bool)
-        self.pend = np.zeros((n_sc, L, 2, 5))  # pending vehicle per (lane, edge): v_des, length, width, off, spacing
+        # mirror of each scene's Traffic._next (the vehicle waiting at each (lane, edge)): its spacing
+        self.pend_sp = np.zeros((n_sc, L, 2))
         self.pend_ok = np.zeros((n_sc, L, 2), dtype=bool)
         self.cdirty = np.zeros(n_sc, dtype=bool)
         self._obs = (_NO_INT, _NO_FLOAT)  # crossing obstacles: (global lane, s)
@@ -214,15 +221,15 @@ class BatchedTraffic:
         self.ego_y[k] = tr._ego_y
         self.ego_v[k] = tr._ego_v
         self.ego_in[k] = tr._ego_in_lanes
-        self.pend_ok[k] = False
-        for (lane, edge), cand in tr._next.items():
-            self.pend[k, lane, edge] = cand
-            self.pend_ok[k, lane, edge] = True
+        self._mirror_pending(k, tr)
         self.cdirty[k] = tr._cross_dirty
-        self._hi_max = self.pair_hi.max(axis=2) if J_ else self.pair_hi.sum(axis=2)
-        self._lo_min = self.pair_lo.min(axis=2) if J_ else self.pair_lo.sum(axis=2)
-        self._pair_lo_flat = self.pair_lo.ravel()
-        self._pair_hi_flat = self.pair_hi.ravel()
+        # along the entry's travel: a main lane k >= n is oncoming, its conflict areas mirrored
+        # (lo, hi) -> (-hi, -lo), so that a_in = lo' - front' and a_out = hi' - rear' in every lane
+        back = np.arange(self.n_lanes) >= self.lanes
+        self._pair_lo_d = np.where(back, -self.pair_hi, self.pair_lo).ravel()
+        pair_hi_d = np.where(back, -self.pair_lo, self.pair_hi)
+        self._pair_hi_d = pair_hi_d.ravel()
+        self._pair_hi_d_max = (pair_hi_d.max(axis=2) if J_ else pair_hi_d.sum(axis=2)).ravel()
         if tr.crossing_enabled and tr._obstacles[0].size:
             raise ValueError(f"scene {k}: a Traffic with crossing obstacles already computed is not supported")
         return tr.main.copy(), tr.lane.copy()
@@ -281,12 +288,6 @@ class BatchedTraffic:
         tr._ego_y = float(self.ego_y[k])
         tr._ego_v = float(self.ego_v[k])
         tr._ego_in_lanes = bool(self.ego_in[k])
-        tr._next = {
-            (lane, edge): tuple(float(v) for v in self.pend[k, lane, edge])
-            for lane in range(self.n_lanes)
-            for edge in (0, 1)
-            if self.pend_ok[k, lane, edge]
-        }
         lanes, s = self._obs
         mine = lanes // self.n_lanes == k
         tr._obstacles = (lanes[mine] - k * self.n_lanes, s[mine])
@@ -439,31 +440,51 @@ class BatchedTraffic:
             e_s = pool["x"] * pool["dir"]
         e_lane = e_sc * L + e_loc
         n_e = e_sc.size
-        key = np.empty(n_e, dtype=np.complex128)
-        key.real = e_sc
-        key.imag = e_loc * _K + e_s
-        order = key.argsort(kind="stable")
-        sk = key[order]
+        # Traffic sorts each scene's entries by its key lane * K + s (stable); here the scenes are
+        # sorted at once by a float key (global lane) * K + s, accepted when the order it gives is
+        # strictly increasing in (scene, Traffic's key): then it is the only such order. Otherwise
+        # (keys that are equal, or too close for the coarser float key) a stable sort by the complex
+        # key scene + 1j * (Traffic's key), which numpy orders lexicographically.
+        l_key = e_loc * _K + e_s
+        order = (e_lane * _K + e_s).argsort()
+        ls = l_key[order]
+        ss = e_sc[order]
+        unique = not self.exact_sort_only and bool(np.logical_and.reduce((ls[1:] > ls[:-1]) | (ss[1:] != ss[:-1])))
+        sorted_key = None
+        if not unique:
+            key = np.empty(n_e, dtype=np.complex128)
+            key.real = e_sc
+            key.imag = l_key
+            order = key.argsort(kind="stable")
+            sorted_key = key[order]
 
         def leader(q_sc: np.ndarray, q_lane: np.ndarray, q_s: np.ndarray):
+            nonlocal sorted_key
+            if sorted_key is None:
+                sorted_key = np.empty(n_e, dtype=np.complex128)
+                sorted_key.real = ss
+                sorted_key.imag = ls
             q = np.empty(q_sc.size, dtype=np.complex128)
             q.real = q_sc
             q.imag = q_lane * _K + q_s
-            idx = sk.searchsorted(q, side="right")
+            idx = sorted_key.searchsorted(q, side="right")
             ok = idx < n_e
             lead = order[np.minimum(idx, n_e - 1)]
             ok &= e_lane[lead] == q_sc * L + q_lane
             return lead, ok, idx
 
-        # every vehicle (and the copy of a lane-changing one) is an entry with its query's key: its
-        # leader is the next entry in the sorted order unless keys repeat (then as Traffic: searchsorted)
+        # every vehicle (and the copy of a lane-changing one) is an entry with its query's key: with
+        # no repeated keys its leader is the next entry in the sorted order
         nch = ch.size
-        if _any(sk[1:] == sk[:-1]):
-            idx_all = sk.searchsorted(key[: nv + nch], side="right")
-        else:
+        if unique:
             inv = np.empty(n_e, dtype=np.int64)
             inv[order] = np.arange(n_e)
             idx_all = inv[: nv + nch] + 1
+        else:
+            q = np.empty(nv + nch, dtype=np.complex128)
+            q.real = e_sc[: nv + nch]
+            q.imag = l_key[: nv + nch]
+            idx_all = sorted_key.searchsorted(q, side="right")
         lead_all = order[np.minimum(idx_all, n_e - 1)]
         ok_all = (idx_all < n_e) & (e_lane[lead_all] == e_lane[: nv + nch])
         lead, ok = lead_all[:nv], ok_all[:nv]
@@ -691,13 +712,15 @@ class BatchedTraffic:
         e_v = np.maximum(ev_raw, 0.0)
         e_vmax = np.maximum(pool["vdes"][pi_], ev_raw)
         fwd = pool["dir"][pi_] > 0.0
-        # the entry's front / rear along x; an entry already past every conflict area of its lane
-        # (a_out <= 0 for every crossing lane, rounding being monotone) is never relevant: dropped
+        # the entry's front / rear along its travel (mirrored for oncoming entries); an entry already
+        # past every conflict area of its lane (a_out <= 0 for every crossing lane, rounding being
+        # monotone) is never relevant: dropped
         half = 0.5 * e_len
         front, rear = e_x + half, e_x - half
-        gk = e_g * L + e_lane
-        keep = (np.where(fwd, self._hi_max.ravel()[gk] - rear, front - self._lo_min.ravel()[gk]) > 0.0).nonzero()[0]
-        e_g, e_lane, front, rear, fwd = e_g[keep], e_lane[keep], front[keep], rear[keep], fwd[keep]
+        f_d = np.where(fwd, front, -rear)
+        r_d = np.where(fwd, rear, -front)
+        keep = (self._pair_hi_d_max[e_g * L + e_lane] - r_d > 0.0).nonzero()[0]
+        e_g, e_lane, f_d, r_d = e_g[keep], e_lane[keep], f_d[keep], r_d[keep]
         e_v, e_vmax, pi_ = e_v[keep], e_vmax[keep], pi_[keep]
         is_ego = pi_ >= pool["ego_from"]
         e_brake = np.where(is_ego, EGO_YIELD_BRAKING, YIELD_BRAKING)
@@ -709,11 +732,11 @@ class BatchedTraffic:
         v0 = np.maximum(e_v, 0.0)
         v_top = np.maximum(e_vmax, v0)
         v0sq = v0 * v0
-        d_acc = (v_top * v_top - v0sq) / (2.0 * acc_e)
         two_acc = 2.0 * acc_e
+        d_acc = (v_top * v_top - v0sq) / (2.0 * acc_e)
+        ev_c = np.maximum(e_v, 0.5)
         stop_d = e_v * e_v / (2.0 * e_brake) + STOP_ROOM
         fast = e_v > 0.5
-        ev_c = np.maximum(e_v, 0.5)
         # pairs (deciding crossing vehicle, entry of its own scene and junction)
         order = e_g.argsort(kind="stable")
         cnt_e = np.bincount(e_g, minlength=n_groups)
@@ -722,14 +745,21 @@ class BatchedTraffic:
         pi = np.repeat(np.arange(sel.size), npair)
         pstart = np.cumsum(npair) - npair
         pe = order[np.arange(pi.size) - pstart[pi] + start_e[g_sel][pi]]
-        # per crossing vehicle and main lane (Traffic._conflict_times), then per pair
+        # per crossing vehicle and main lane (Traffic._conflict_times): t_in (at IDM's a_max) and
+        # t_out (at crossing_acceleration), travel_time on both at once; then per pair
         s, v, vd = c[CS, sel], c[CV, sel], c[CVDES, sel]
         lane_lo, lane_hi = self._lane_intervals(sel, sel_sc, sel_j)
-        s2 = s[:, None]
-        # t_in (at IDM's a_max) and t_out (at crossing_acceleration) in one travel_time call
-        t_io = travel_time(
-            np.maximum(np.stack([lane_lo, lane_hi]) - s2, 0.0), v[:, None], self._io_acc, vd[:, None]
-        )
+        cv0 = np.maximum(v, 0.0)
+        cv_top = np.maximum(vd, cv0)
+        cv0sq = cv0 * cv0
+        io_acc = self._io_acc  # (2, 1)
+        c_dacc = ((cv_top * cv_top - cv0sq) / (2.0 * io_acc))[:, :, None]
+        dist = np.maximum(np.stack([lane_lo, lane_hi]) - s[:, None], 0.0)
+        t_io = (np.sqrt(cv0sq[:, None] + (2.0 * io_acc)[:, :, None] * np.minimum(dist, c_dacc)) - cv0[:, None]) / io_acc[
+            :, :, None
+        ]
+        rest = np.maximum(dist - c_dacc, 0.0)
+        t_io += np.where(rest > 0.0, rest / cv_top[:, None], 0.0)  # v_des > 0: no division by zero
         pl = e_lane[pe]
         flat = pi * L + pl
         t_io = t_io.reshape(2, -1)
@@ -739,19 +769,14 @@ class BatchedTraffic:
         s_p = s[pi]
         d_out = lane_hi.ravel()[flat] - s_p
         pair_idx = (g_sel * L + self.c_lane[sel])[pi] * L + pl
-        lo = self._pair_lo_flat[pair_idx]
-        hi = self._pair_hi_flat[pair_idx]
-        fw = fwd[pe]
-        a_in = np.where(fw, lo - front[pe], rear[pe] - hi)
-        a_out = np.where(fw, hi - rear[pe], front[pe] - lo)
-        # travel_time(max(a_in, 0), v, acc, v_max) of the entry
+        a_in = self._pair_lo_d[pair_idx] - f_d[pe]
+        a_out = self._pair_hi_d[pair_idx] - r_d[pe]
+        # travel_time(max(a_in, 0), v, acc, v_max) of the entry (v_max > 0: no division by zero)
         dist = np.maximum(a_in, 0.0)
-        da = d_acc[pe]
-        v0p = v0[pe]
-        t_arr = (np.sqrt(v0sq[pe] + two_acc[pe] * np.minimum(dist, da)) - v0p) / acc_e[pe]
-        rest = np.maximum(dist - da, 0.0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t_arr += np.where(rest > 0.0, rest / v_top[pe], 0.0)
+        d_acc_p = d_acc[pe]
+        t_arr = (np.sqrt(v0sq[pe] + two_acc[pe] * np.minimum(dist, d_acc_p)) - v0[pe]) / acc_e[pe]
+        rest = np.maximum(dist - d_acc_p, 0.0)
+        t_arr += np.where(rest > 0.0, rest / v_top[pe], 0.0)
         t_clear = np.where(fast[pe], np.maximum(a_out, 0.0) / ev_c[pe], np.inf)
         relevant = (d_out > 0.0) & (a_out > 0.0)
         gm_ = self.gap_margin
@@ -852,16 +877,12 @@ class BatchedTraffic:
             self.cdirty |= touched
 
     # ------------------------------------------------------------------ streaming window
-    def _pending(self, k: int, lane: int, edge: int) -> tuple[float, float, float, float, float]:
-        """``Traffic._pending`` on the batch's pending table (a draw from the scene's rng if none is cached)."""
-        if self.pend_ok[k, lane, edge]:
-            return tuple(self.pend[k, lane, edge].tolist())
-        tr = self._tr[k]
-        v_des, length, width, off = tr._draw_vehicle()
-        cand = (v_des, length, width, off, tr._spacing(v_des, length, tr.flow[lane]))
-        self.pend[k, lane, edge] = cand
-        self.pend_ok[k, lane, edge] = True
-        return cand
+    def _mirror_pending(self, k: int, tr: Traffic) -> None:
+        """Refresh the vectorised mirror of scene k's pending table (``Traffic._next``)."""
+        self.pend_ok[k] = False
+        for (lane, edge), cand in tr._next.items():
+            self.pend_sp[k, lane, edge] = cand[4]
+            self.pend_ok[k, lane, edge] = True
 
     def _stream(self, x: np.ndarray, phase: np.ndarray) -> None:
         L, n_sc = self.n_lanes, self.n_scenes
@@ -909,7 +930,9 @@ class BatchedTraffic:
             has[groups] = True
             gmin = np.minimum.reduceat(xs_a, starts)
             gmax = np.maximum.reduceat(xs_a, starts)
-            rep = np.repeat(np.arange(starts.size), np.diff(np.append(starts, gs.size)))
+            rep = np.zeros(gs.size, dtype=np.int64)
+            rep[starts[1:]] = 1
+            np.cumsum(rep, out=rep)  # group number of each element
             for value, stat, vout in ((gmin, x_min, v_min), (gmax, x_max, v_max)):
                 pos = (xs_a == value[rep]).nonzero()[0]
                 first = pos[_group_firsts(rep[pos])]  # argmin / argmax: the first occurrence
@@ -917,29 +940,55 @@ class BatchedTraffic:
                 vout[groups] = vs_a[first]
         has = has.reshape(n_sc, L)
         x_min, x_max = x_min.reshape(n_sc, L), x_max.reshape(n_sc, L)
-        pend, ok = self.pend, self.pend_ok
+        ok = self.pend_ok
         need = ~has | ~ok[:, :, 0] | ~ok[:, :, 1]
-        need |= x_min - pend[:, :, 0, 4] >= lo[:, None]
-        need |= x_max + pend[:, :, 1, 4] <= hi[:, None]
+        need |= x_min - self.pend_sp[:, :, 0] >= lo[:, None]
+        need |= x_max + self.pend_sp[:, :, 1] <= hi[:, None]
         need &= phase[:, None] & (self.flow > 0)
         if not _any(need.ravel()):
             return
+        # the lanes that spawn or draw, in Traffic._stream's order (per scene; scenes are independent)
         v_min, v_max = v_min.reshape(n_sc, L), v_max.reshape(n_sc, L)
-        cols_all, lanes_all, sc_all = [], [], []
-        for k in np.flatnonzero(_any(need, axis=1)).tolist():
-            cols, lanes = self._spawn_scene(
-                k, need[k].nonzero()[0].tolist(), float(lo[k]), float(hi[k]), has[k], x_min[k], v_min[k], x_max[k], v_max[k]
+        rows: list[tuple] = []
+        row_lane: list[int] = []
+        row_sc: list[int] = []
+        scenes = np.flatnonzero(_any(need, axis=1)).tolist()
+        for k in scenes:
+            n0 = len(rows)
+            self._spawn_scene(
+                k, need[k].nonzero()[0].tolist(), float(lo[k]), float(hi[k]), has[k].tolist(),
+                x_min[k].tolist(), v_min[k].tolist(), x_max[k].tolist(), v_max[k].tolist(), rows, row_lane,
             )
-            if cols is not None:
-                cols_all.append(cols)
-                lanes_all.append(lanes)
-                sc_all.append(np.full(lanes.size, k, dtype=np.int64))
-        if cols_all:
-            M = np.concatenate([self.M] + cols_all, axis=1)
-            m_lane = np.concatenate([self.m_lane] + lanes_all)
-            m_sc = np.concatenate([self.m_sc] + sc_all)
-            order = m_sc.argsort(kind="stable")
-            self.M, self.m_lane, self.m_sc = M[:, order], m_lane[order], m_sc[order]
+            row_sc += [k] * (len(rows) - n0)
+            self._mirror_pending(k, self._tr[k])
+        if not rows:
+            return
+        cols = np.zeros((N_MAIN_FIELDS, len(rows)))
+        cols[[X, Y, V, VDES, LEN, WID, OFF]] = np.array(rows).T
+        lanes = np.array(row_lane, dtype=np.int64)
+        r_sc = np.array(row_sc, dtype=np.int64)
+        # never spawn onto or just before a simulated junction
+        if self.n_junctions:
+            act = self.active[r_sc]
+            box = self.j_box[r_sc]
+            xn = cols[X][:, None]
+            away = (xn < box[:, :, 0] - JUNCTION_WINDOW_MARGIN) | (xn > box[:, :, 1] + JUNCTION_WINDOW_MARGIN)
+            keep = np.logical_and.reduce(away | ~act, axis=1)
+            if not keep.all():
+                cols, lanes, r_sc = cols[:, keep], lanes[keep], r_sc[keep]
+        if not r_sc.size:
+            return
+        cols[Y] = self.lane_y[lanes] + cols[OFF]
+        cols[DIR] = self.lane_dir[lanes]
+        counts = np.bincount(r_sc, minlength=n_sc)
+        for k in scenes:  # the timer draw of Traffic._stream, after the lane loop, per scene
+            if counts[k]:
+                cols[TIMER, r_sc == k] = self._tr[k].rng.uniform(0.0, LANE_CHANGE_DELAY, size=int(counts[k]))
+        M = np.concatenate([self.M, cols], axis=1)
+        m_lane = np.concatenate([self.m_lane, lanes])
+        m_sc = np.concatenate([self.m_sc, r_sc])
+        order = m_sc.argsort(kind="stable")
+        self.M, self.m_lane, self.m_sc = M[:, order], m_lane[order], m_sc[order]
 
     def _lane_now_at(self, idx: np.ndarray) -> np.ndarray:
         m = self.M[:, idx]
@@ -949,63 +998,47 @@ class BatchedTraffic:
         k_now += (m[DIR] < 0.0) * n
         return k_now
 
-    def _spawn_scene(self, k, lanes_needed, lo, hi, has, x_min_a, v_min_a, x_max_a, v_max_a):
+    def _spawn_scene(self, k, lanes_needed, lo, hi, has, x_min_a, v_min_a, x_max_a, v_max_a, new, new_lane) -> None:
         """The body of ``Traffic._stream``'s lane loop for the lanes of scene ``k`` that spawn or draw
-        (the other lanes make no rng call there), then its junction filter and timer draw."""
+        (the other lanes make no rng call there); appends the new rows to ``new`` / ``new_lane``."""
         tr = self._tr[k]
         rng = tr.rng
-        new: list[tuple] = []
-        new_lane: list[int] = []
-        ok = self.pend_ok
+        pending = tr._pending
+        nxt = tr._next
+        lane_dir = self._lane_dir_list
         for lane in lanes_needed:
-            forward = self.lane_dir[lane] > 0
+            forward = lane_dir[lane] > 0
             if not has[lane]:
-                v_des, length, width, off, spacing = self._pending(k, lane, 0)
-                ok[k, lane, 0] = False
+                v_des, length, width, off, spacing = pending(lane, 0)
+                del nxt[(lane, 0)]
                 x = lo + rng.uniform(0.0, 1.0) * spacing
                 new.append((x, 0.0, v_des, v_des, length, width, off))
                 new_lane.append(lane)
                 x_min = x_max = x
                 v_min = v_max = v_des
             else:
-                x_min, v_min = float(x_min_a[lane]), float(v_min_a[lane])
-                x_max, v_max = float(x_max_a[lane]), float(v_max_a[lane])
+                x_min, v_min = x_min_a[lane], v_min_a[lane]
+                x_max, v_max = x_max_a[lane], v_max_a[lane]
             while True:  # rear edge
-                v_des, length, width, off, spacing = self._pending(k, lane, 0)
+                v_des, length, width, off, spacing = pending(lane, 0)
                 x = x_min - spacing
                 if x < lo:
                     break
-                ok[k, lane, 0] = False
+                del nxt[(lane, 0)]
                 v0 = min(v_des, v_min) if forward else v_des
                 new.append((x, 0.0, v0, v_des, length, width, off))
                 new_lane.append(lane)
                 x_min, v_min = x, v0
             while True:  # front edge
-                v_des, length, width, off, spacing = self._pending(k, lane, 1)
+                v_des, length, width, off, spacing = pending(lane, 1)
                 x = x_max + spacing
                 if x > hi:
                     break
-                ok[k, lane, 1] = False
+                del nxt[(lane, 1)]
                 v0 = v_des if forward else min(v_des, v_max)
                 new.append((x, 0.0, v0, v_des, length, width, off))
                 new_lane.append(lane)
                 x_max, v_max = x, v0
-        if new and _any(self.active[k]):
-            xs_new = np.array([row[0] for row in new])
-            keep = np.ones(xs_new.size, dtype=bool)
-            for lo_j, hi_j in self.j_box[k][self.active[k]]:
-                keep &= (xs_new < lo_j - JUNCTION_WINDOW_MARGIN) | (xs_new > hi_j + JUNCTION_WINDOW_MARGIN)
-            new = [row for row, kk in zip(new, keep) if kk]
-            new_lane = [lane for lane, kk in zip(new_lane, keep) if kk]
-        if not new:
-            return None, None
-        cols = np.zeros((N_MAIN_FIELDS, len(new)))
-        cols[[X, Y, V, VDES, LEN, WID, OFF]] = np.array(new).T
-        lanes = np.array(new_lane, dtype=np.int64)
-        cols[Y] = self.lane_y[lanes] + cols[OFF]
-        cols[DIR] = self.lane_dir[lanes]
-        cols[TIMER] = rng.uniform(0.0, LANE_CHANGE_DELAY, size=len(new))
-        return cols, lanes
 
 
 assert N_CROSS_FIELDS == 13  # the crossing rows used above
