@@ -78,11 +78,11 @@ from sb3_dsach.envs.traffic import (
     VY,
     WID,
     YIELD_BRAKING,
-    Y,
     Traffic,
     V,
     X,
-    crossing_column,
+    Y,
+    crossing_row,
     idm_acceleration,
     idm_free,
     idm_interaction,
@@ -192,7 +192,9 @@ class BatchedTraffic:
         """Per-scene bookkeeping of ``tr`` into row ``k``; returns its main-road arrays."""
         for name in _SHARED:
             if getattr(tr, name) != getattr(self, name):
-                raise ValueError(f"scene {k}: {name} = {getattr(tr, name)!r} differs from {getattr(self, name)!r}")
+                raise ValueError(
+                    f"scene {k}: {name} = {getattr(tr, name)!r} differs from {getattr(self, name)!r}"
+                )
         g = tr.geometry
         if (g.lanes, g.lane_width, len(g.junctions)) != (self.lanes, self.lane_width, self.n_junctions):
             raise ValueError(f"scene {k}: lanes, lane width or junction count differs from scene 0")
@@ -231,7 +233,9 @@ class BatchedTraffic:
         self._pair_hi_d = pair_hi_d.ravel()
         self._pair_hi_d_max = (pair_hi_d.max(axis=2) if J_ else pair_hi_d.sum(axis=2)).ravel()
         if tr.crossing_enabled and tr._obstacles[0].size:
-            raise ValueError(f"scene {k}: a Traffic with crossing obstacles already computed is not supported")
+            raise ValueError(
+                f"scene {k}: a Traffic with crossing obstacles already computed is not supported"
+            )
         return tr.main.copy(), tr.lane.copy()
 
     @staticmethod
@@ -316,7 +320,17 @@ class BatchedTraffic:
         speed = np.hypot(mm[V], mm[VY])
         C = self.C
         if not C.shape[1]:
-            return msc, mm[X], mm[Y], heading, speed, mm[LEN], mm[WID], mm[DIR], np.zeros(msc.size, dtype=bool)
+            return (
+                msc,
+                mm[X],
+                mm[Y],
+                heading,
+                speed,
+                mm[LEN],
+                mm[WID],
+                mm[DIR],
+                np.zeros(msc.size, dtype=bool),
+            )
         cx = C[CBX] + C[CS] * C[CDX]
         csc_all = self.c_sc
         csel = (cx > lo[csc_all]) & (cx < hi[csc_all])
@@ -449,7 +463,9 @@ class BatchedTraffic:
         order = (e_lane * _K + e_s).argsort()
         ls = l_key[order]
         ss = e_sc[order]
-        unique = not self.exact_sort_only and bool(np.logical_and.reduce((ls[1:] > ls[:-1]) | (ss[1:] != ss[:-1])))
+        unique = not self.exact_sort_only and bool(
+            np.logical_and.reduce((ls[1:] > ls[:-1]) | (ss[1:] != ss[:-1]))
+        )
         sorted_key = None
         if not unique:
             key = np.empty(n_e, dtype=np.complex128)
@@ -523,10 +539,25 @@ class BatchedTraffic:
                     idx = fire.nonzero()[0]
                     xb = m[X, idx][:, None]
                     box = self.j_box[sc[idx]]
-                    away = (xb < box[:, :, 0] - NO_LANE_CHANGE_DISTANCE) | (xb > box[:, :, 1] + NO_LANE_CHANGE_DISTANCE)
+                    away = (xb < box[:, :, 0] - NO_LANE_CHANGE_DISTANCE) | (
+                        xb > box[:, :, 1] + NO_LANE_CHANGE_DISTANCE
+                    )
                     fire[idx] = np.logical_and.reduce(away, axis=1)
                 if _any(fire):
-                    self._mobil(fire.nonzero()[0], acc, lane_now, s, e_lane, e_s, e_v, e_len, e_vdes, n_real, order, leader)
+                    self._mobil(
+                        fire.nonzero()[0],
+                        acc,
+                        lane_now,
+                        s,
+                        e_lane,
+                        e_s,
+                        e_v,
+                        e_len,
+                        e_vdes,
+                        n_real,
+                        order,
+                        leader,
+                    )
 
         np.minimum(np.maximum(acc, -ACC_MAX, out=acc), ACC_MAX, out=acc)
         v_new = np.maximum(v + acc * dt, 0.0)
@@ -610,7 +641,8 @@ class BatchedTraffic:
             csc, cj, cl = self.c_sc, self.c_j, self.c_lane
             lid = (csc * J + cj) * L + cl
             lead = np.minimum(np.arange(1, nc + 1), nc - 1)
-            lead_ok = np.append(lid[1:] == lid[:-1], False)
+            lead_ok = np.zeros(nc, dtype=bool)
+            np.equal(lid[1:], lid[:-1], out=lead_ok[:-1])
             s, v, v_des_c, length_c = c[CS], c[CV], c[CVDES], c[CLEN]
             inter = idm_interaction(v, s[lead] - s, v[lead], 0.5 * (length_c[lead] + length_c))
             inter *= lead_ok
@@ -647,11 +679,15 @@ class BatchedTraffic:
             cleared = not_cleared & (c[CS] - 0.5 * length_c >= exit_s)
             if _any(cleared):
                 self._crossings += np.bincount(csc[cleared], minlength=self.n_scenes)
-            c[CCOMMIT, c[CS] + 0.5 * length_c > stop + 1.0] = 1.0
-        self._obs = self._crossing_obstacles()
+            commit = c[CCOMMIT]
+            commit[c[CS] + 0.5 * length_c > stop + 1.0] = 1.0  # overran the line
+            self._obs = self._crossing_obstacles(exit_s)
+        else:
+            lid = _NO_INT
+            self._obs = (_NO_INT, _NO_FLOAT)
         spawn = phase & act
         if _any(spawn):
-            self._stream_crossing(spawn)
+            self._stream_crossing(spawn, lid)
 
     def _py_update_junctions(self, k: int, ego_x: float) -> None:
         """A junction of scene k enters or leaves the window: ``Traffic._update_junctions`` on the scene."""
@@ -677,10 +713,16 @@ class BatchedTraffic:
         self.c_lane = self.c_lane[order]
         self.c_sc = self.c_sc[order]
 
-    def _lane_intervals(self, sel: np.ndarray, csc: np.ndarray, cj: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _lane_intervals(
+        self, sel: np.ndarray, csc: np.ndarray, cj: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """``Traffic._lane_intervals`` for crossing vehicles ``sel`` (of scenes ``csc``, junctions ``cj``)."""
         c = self.C
-        ext = 0.5 * c[CLEN, sel] * self.j_sin[csc, cj] + 0.5 * c[CWID, sel] * self.j_abs_cos[csc, cj] + 0.5 * self.lane_width
+        ext = (
+            0.5 * c[CLEN, sel] * self.j_sin[csc, cj]
+            + 0.5 * c[CWID, sel] * self.j_abs_cos[csc, cj]
+            + 0.5 * self.lane_width
+        )
         sigma = c[CDY, sel][:, None]
         rel = self.lane_y[None, :] - c[CBY, sel][:, None]
         a = (rel - ext[:, None]) / sigma
@@ -755,9 +797,9 @@ class BatchedTraffic:
         io_acc = self._io_acc  # (2, 1)
         c_dacc = ((cv_top * cv_top - cv0sq) / (2.0 * io_acc))[:, :, None]
         dist = np.maximum(np.stack([lane_lo, lane_hi]) - s[:, None], 0.0)
-        t_io = (np.sqrt(cv0sq[:, None] + (2.0 * io_acc)[:, :, None] * np.minimum(dist, c_dacc)) - cv0[:, None]) / io_acc[
-            :, :, None
-        ]
+        t_io = (
+            np.sqrt(cv0sq[:, None] + (2.0 * io_acc)[:, :, None] * np.minimum(dist, c_dacc)) - cv0[:, None]
+        ) / io_acc[:, :, None]
         rest = np.maximum(dist - c_dacc, 0.0)
         t_io += np.where(rest > 0.0, rest / cv_top[:, None], 0.0)  # v_des > 0: no division by zero
         pl = e_lane[pe]
@@ -800,14 +842,14 @@ class BatchedTraffic:
             mi = moving.nonzero()[0]
             c[CHOLD, sel[mi]] = new[mi]
 
-    def _crossing_obstacles(self) -> tuple[np.ndarray, np.ndarray]:
+    def _crossing_obstacles(self, exit_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``Traffic._crossing_obstacles`` of all scenes: (global lane ``scene * n_lanes + lane``, s)."""
         c = self.C
         if not c.shape[1]:
             return _NO_INT, _NO_FLOAT
         L, J, n = self.n_lanes, self.n_junctions, self.lanes
         csc, cj, cl = self.c_sc, self.c_j, self.c_lane
-        busy = (c[CCOMMIT] > 0.0) & (c[CS] - 0.5 * c[CLEN] < self.j_exit[csc, cj, cl])
+        busy = (c[CCOMMIT] > 0.0) & (c[CS] - 0.5 * c[CLEN] < exit_s)
         if not _any(busy):
             return _NO_INT, _NO_FLOAT
         bi = busy.nonzero()[0]
@@ -833,7 +875,7 @@ class BatchedTraffic:
         glanes = np.concatenate([(g_l // J) * L + lanes, b_sc[rows] * L + pair_lanes])
         return glanes, np.concatenate([lane_s, pair_s])
 
-    def _stream_crossing(self, spawn: np.ndarray) -> None:
+    def _stream_crossing(self, spawn: np.ndarray, lid: np.ndarray) -> None:
         """``Traffic._stream_crossing`` of the scenes ``spawn``: arrivals (Python, rng) only where due."""
         r = self.cross_length
         due = (self.time[:, None, None] >= self.next_arrival) & (self.active & spawn[:, None])[:, :, None]
@@ -841,20 +883,22 @@ class BatchedTraffic:
         touched = np.zeros(self.n_scenes, dtype=bool)
         if _any(due.ravel()):
             c = self.C
+            rear_all = c[CS] - 0.5 * c[CLEN]
+            nj, nl = self.n_junctions, self.n_lanes
             for k, j, lane in zip(*(a.tolist() for a in due.nonzero())):
                 tr = self._tr[k]
                 v_des, length, width, off = tr._draw_vehicle()
                 s0 = -r + length / 2
                 v0 = v_des
-                sel = ((self.c_sc == k) & (self.c_j == j) & (self.c_lane == lane)).nonzero()[0]
+                sel = (lid == (k * nj + j) * nl + lane).nonzero()[0]
                 if sel.size:
-                    rear = c[CS, sel] - 0.5 * c[CLEN, sel]
-                    i = int(np.argmin(rear))
+                    rear = rear_all[sel]
+                    i = int(rear.argmin())
                     if rear[i] - length < s0 + DISTANCE_WANTED:
                         continue
                     v0 = min(v_des, float(c[CV, sel[i]]))
                 jn = tr.geometry.junctions[j]
-                new.append((k, crossing_column(jn, lane, s0, v0, v_des, length, width, off), j, lane))
+                new.append((k, crossing_row(jn, lane, s0, v0, v_des, length, width, off), j, lane))
                 self.next_arrival[k, j, lane] += tr._headway(tr.cross_flow[j, lane])
                 touched[k] = True
         c = self.C
@@ -863,9 +907,14 @@ class BatchedTraffic:
             touched[self.c_sc[gone]] = True
         if new or _any(gone):
             keep = ~gone
-            self.C = np.concatenate([c[:, keep]] + [col for _, col, _, _ in new], axis=1)
+            if new:
+                self.C = np.concatenate([c[:, keep], np.array([row for _, row, _, _ in new]).T], axis=1)
+            else:
+                self.C = c[:, keep]
             self.c_j = np.concatenate([self.c_j[keep], np.array([j for _, _, j, _ in new], dtype=np.int64)])
-            self.c_lane = np.concatenate([self.c_lane[keep], np.array([ln for _, _, _, ln in new], dtype=np.int64)])
+            self.c_lane = np.concatenate(
+                [self.c_lane[keep], np.array([ln for _, _, _, ln in new], dtype=np.int64)]
+            )
             c_sc = np.concatenate([self.c_sc[keep], np.array([k for k, _, _, _ in new], dtype=np.int64)])
             if new:
                 order = c_sc.argsort(kind="stable")
@@ -909,7 +958,9 @@ class BatchedTraffic:
         vs = [m[V, vi], m[V, vi[chg]]]
         ek = (phase & self.ego_in).nonzero()[0]
         if ek.size:
-            ego_lane = np.minimum(np.maximum(np.floor(-self.ego_y[ek] / self.lane_width).astype(np.int64), 0), self.lanes - 1)
+            ego_lane = np.minimum(
+                np.maximum(np.floor(-self.ego_y[ek] / self.lane_width).astype(np.int64), 0), self.lanes - 1
+            )
             gi.append(ek * L + ego_lane)
             ii.append(np.full(ek.size, nm, dtype=np.int64))
             xs.append(x[ek])
@@ -956,8 +1007,17 @@ class BatchedTraffic:
         for k in scenes:
             n0 = len(rows)
             self._spawn_scene(
-                k, need[k].nonzero()[0].tolist(), float(lo[k]), float(hi[k]), has[k].tolist(),
-                x_min[k].tolist(), v_min[k].tolist(), x_max[k].tolist(), v_max[k].tolist(), rows, row_lane,
+                k,
+                need[k].nonzero()[0].tolist(),
+                float(lo[k]),
+                float(hi[k]),
+                has[k].tolist(),
+                x_min[k].tolist(),
+                v_min[k].tolist(),
+                x_max[k].tolist(),
+                v_max[k].tolist(),
+                rows,
+                row_lane,
             )
             row_sc += [k] * (len(rows) - n0)
             self._mirror_pending(k, self._tr[k])
@@ -998,7 +1058,9 @@ class BatchedTraffic:
         k_now += (m[DIR] < 0.0) * n
         return k_now
 
-    def _spawn_scene(self, k, lanes_needed, lo, hi, has, x_min_a, v_min_a, x_max_a, v_max_a, new, new_lane) -> None:
+    def _spawn_scene(
+        self, k, lanes_needed, lo, hi, has, x_min_a, v_min_a, x_max_a, v_max_a, new, new_lane
+    ) -> None:
         """The body of ``Traffic._stream``'s lane loop for the lanes of scene ``k`` that spawn or draw
         (the other lanes make no rng call there); appends the new rows to ``new`` / ``new_lane``."""
         tr = self._tr[k]

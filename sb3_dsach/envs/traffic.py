@@ -145,10 +145,18 @@ def crossing_column(
     jn, lane: int, s: float, speed: float, v_des: float, length: float, width: float, offset: float
 ) -> np.ndarray:
     """The (N_CROSS_FIELDS, 1) column of a new crossing vehicle on junction ``jn``'s lane ``lane``."""
+    col = np.zeros((N_CROSS_FIELDS, 1))
+    col[:, 0] = crossing_row(jn, lane, s, speed, v_des, length, width, offset)
+    return col
+
+
+def crossing_row(
+    jn, lane: int, s: float, speed: float, v_des: float, length: float, width: float, offset: float
+) -> tuple:
+    """The N_CROSS_FIELDS values of a new crossing vehicle on junction ``jn``'s lane ``lane``."""
     sign = jn.cross_sign[lane]
     off = jn.cross_offset[lane] + offset
-    col = np.zeros((N_CROSS_FIELDS, 1))
-    col[:, 0] = (
+    return (
         s,
         speed,
         v_des,
@@ -163,7 +171,6 @@ def crossing_column(
         jn.s_stop[lane],
         math.inf,
     )
-    return col
 
 
 class Traffic:
@@ -318,7 +325,8 @@ class Traffic:
             raise ValueError(f"junction must be in [0, {len(js) - 1}], got {junction!r}")
         if not 0 <= lane < self.n_lanes:
             raise ValueError(f"crossing lane must be in [0, {self.n_lanes - 1}], got {lane!r}")
-        col = crossing_column(js[junction], lane, s, speed, speed if v_des is None else v_des, length, width, offset)
+        v_des = speed if v_des is None else v_des
+        col = crossing_column(js[junction], lane, s, speed, v_des, length, width, offset)
         self.cross = np.concatenate([self.cross, col], axis=1)
         self.cross_j = np.append(self.cross_j, junction)
         self.cross_lane = np.append(self.cross_lane, lane)
