@@ -948,48 +948,26 @@ class BatchedTraffic:
         nm = m.shape[1]
         # per (scene, lane) group: the vehicles in it (target or present lane) and the ego in its lane
         vi = phase[sc].nonzero()[0]
-        lane_now = self._lane_now_at(vi)
+        n = self.lanes
+        d_v = m[DIR, vi]
+        lane_now = np.floor(m[Y, vi] * d_v * (-1.0 / self.lane_width)).astype(np.int64)
+        np.minimum(np.maximum(lane_now, 0, out=lane_now), n - 1, out=lane_now)
+        lane_now += (d_v < 0.0) * n
         lt = self.m_lane[vi]
         chg = (lane_now != lt).nonzero()[0]
         base = sc[vi] * L
-        gi = [base + lt, base[chg] + lane_now[chg]]
-        ii = [vi, vi[chg]]
-        xs = [m[X, vi], m[X, vi[chg]]]
-        vs = [m[V, vi], m[V, vi[chg]]]
+        x_v = m[X, vi]
         ek = (phase & self.ego_in).nonzero()[0]
-        if ek.size:
-            ego_lane = np.minimum(
-                np.maximum(np.floor(-self.ego_y[ek] / self.lane_width).astype(np.int64), 0), self.lanes - 1
-            )
-            gi.append(ek * L + ego_lane)
-            ii.append(np.full(ek.size, nm, dtype=np.int64))
-            xs.append(x[ek])
-            vs.append(self.ego_v[ek])
-        gi_a = np.concatenate(gi)
-        order = (gi_a * (nm + 1) + np.concatenate(ii)).argsort()
-        gs = gi_a[order]
-        xs_a = np.concatenate(xs)[order]
-        vs_a = np.concatenate(vs)[order]
-        has = np.zeros(n_sc * L, dtype=bool)
-        x_min = np.zeros(n_sc * L)
-        x_max = np.zeros(n_sc * L)
-        v_min = np.zeros(n_sc * L)
-        v_max = np.zeros(n_sc * L)
-        starts = _group_firsts(gs)
-        if starts.size:
-            groups = gs[starts]
-            has[groups] = True
-            gmin = np.minimum.reduceat(xs_a, starts)
-            gmax = np.maximum.reduceat(xs_a, starts)
-            rep = np.zeros(gs.size, dtype=np.int64)
-            rep[starts[1:]] = 1
-            np.cumsum(rep, out=rep)  # group number of each element
-            for value, stat, vout in ((gmin, x_min, v_min), (gmax, x_max, v_max)):
-                pos = (xs_a == value[rep]).nonzero()[0]
-                first = pos[_group_firsts(rep[pos])]  # argmin / argmax: the first occurrence
-                stat[groups] = value
-                vout[groups] = vs_a[first]
-        has = has.reshape(n_sc, L)
+        ego_lane = np.minimum(np.maximum(np.floor(-self.ego_y[ek] / self.lane_width).astype(np.int64), 0), n - 1)
+        gi = np.concatenate([base + lt, base[chg] + lane_now[chg], ek * L + ego_lane])
+        ii = np.concatenate([vi, vi[chg], np.full(ek.size, nm, dtype=np.int64)])  # the ego: index nm
+        xs = np.concatenate([x_v, x_v[chg], x[ek]])
+        n_g = n_sc * L
+        x_min = np.full(n_g, np.inf)
+        np.minimum.at(x_min, gi, xs)
+        x_max = np.full(n_g, -np.inf)
+        np.maximum.at(x_max, gi, xs)
+        has = (np.bincount(gi, minlength=n_g) > 0).reshape(n_sc, L)
         x_min, x_max = x_min.reshape(n_sc, L), x_max.reshape(n_sc, L)
         ok = self.pend_ok
         need = ~has | ~ok[:, :, 0] | ~ok[:, :, 1]
@@ -999,6 +977,20 @@ class BatchedTraffic:
         if not _any(need.ravel()):
             return
         # the lanes that spawn or draw, in Traffic._stream's order (per scene; scenes are independent)
+        # the speeds at the first (smallest index, the ego last) argmin / argmax of x of the lanes that spawn
+        in_need = need.ravel()[gi]
+        v_min = np.zeros(n_g)
+        v_max = np.zeros(n_g)
+        ego_v_of = np.zeros(n_sc)
+        ego_v_of[ek] = self.ego_v[ek]
+        v_all = np.append(m[V], 0.0)
+        for stat, vout in ((x_min, v_min), (x_max, v_max)):
+            at = in_need & (xs == stat.ravel()[gi])
+            first = np.full(n_g, nm + 1)
+            np.minimum.at(first, gi[at], ii[at])
+            g_at = (first <= nm).nonzero()[0]
+            f = first[g_at]
+            vout[g_at] = np.where(f == nm, ego_v_of[g_at // L], v_all[np.minimum(f, nm)])
         v_min, v_max = v_min.reshape(n_sc, L), v_max.reshape(n_sc, L)
         rows: list[tuple] = []
         row_lane: list[int] = []
@@ -1040,10 +1032,12 @@ class BatchedTraffic:
             return
         cols[Y] = self.lane_y[lanes] + cols[OFF]
         cols[DIR] = self.lane_dir[lanes]
-        counts = np.bincount(r_sc, minlength=n_sc)
+        counts = np.bincount(r_sc, minlength=n_sc).tolist()
+        a = 0
         for k in scenes:  # the timer draw of Traffic._stream, after the lane loop, per scene
-            if counts[k]:
-                cols[TIMER, r_sc == k] = self._tr[k].rng.uniform(0.0, LANE_CHANGE_DELAY, size=int(counts[k]))
+            if counts[k]:  # (the rows of a scene are contiguous)
+                cols[TIMER, a : a + counts[k]] = self._tr[k].rng.uniform(0.0, LANE_CHANGE_DELAY, size=counts[k])
+                a += counts[k]
         M = np.concatenate([self.M, cols], axis=1)
         m_lane = np.concatenate([self.m_lane, lanes])
         m_sc = np.concatenate([self.m_sc, r_sc])
