@@ -58,12 +58,14 @@ def test_batched_traffic_equals_single_scenes(cfg, seeds):
     ref = [copy.deepcopy(tr) for tr in inits]
     bt = BatchedTraffic([copy.deepcopy(tr) for tr in inits])
     assert bt.n_scenes == len(seeds)
-    seen_crossing = seen_obstacle = seen_hold = 0
+    seen_crossing = seen_obstacle = seen_hold = seen_activation = 0
     for t in range(n_steps):
         e = egos[t]
         for k, tr in enumerate(ref):
+            was_active = tr.active.copy()
             tr.set_ego(e[k, 1], e[k, 3])
             tr.step((e[k, 0], e[k, 1], e[k, 2], e[k, 4], e[k, 5]))
+            seen_activation += int(np.count_nonzero(tr.active & ~was_active))
         bt.step(e[:, 0], e[:, 1], e[:, 2], e[:, 3], e[:, 4], e[:, 5])
         scene, *arrays = bt.vehicles_near(e[:, 0], radius)
         assert scene.dtype == np.int64 and np.all(np.diff(scene) >= 0)
@@ -86,8 +88,9 @@ def test_batched_traffic_equals_single_scenes(cfg, seeds):
         for k, tr in resets.get(t, []):
             ref[k] = copy.deepcopy(tr)
             bt.replace(k, copy.deepcopy(tr))
-    # the run exercised crossing traffic, obstacles in the main lanes and holds
-    assert seen_crossing > 0 and seen_obstacle > 0 and seen_hold > 0
+    # the run exercised crossing traffic, obstacles in the main lanes, holds and junctions
+    # entering the window mid-episode
+    assert seen_crossing > 0 and seen_obstacle > 0 and seen_hold > 0 and seen_activation > 0
     assert len({int(tr.steps) % 10 for tr in ref}) > 1  # scenes ended at different phases
 
 

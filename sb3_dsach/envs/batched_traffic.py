@@ -34,6 +34,7 @@ those run Python code, with the same sequence of rng calls as ``Traffic``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -129,6 +130,8 @@ class BatchedTraffic:
 
     #: always take the slower exact path of the main-road sort (the complex key; tests)
     exact_sort_only = False
+    #: steps whose main-road sort took the exact path (diagnostics)
+    n_exact_sorts = 0
 
     def __init__(self, scenes: Sequence[Traffic]) -> None:
         scenes = list(scenes)
@@ -468,6 +471,7 @@ class BatchedTraffic:
         )
         sorted_key = None
         if not unique:
+            self.n_exact_sorts += 1
             key = np.empty(n_e, dtype=np.complex128)
             key.real = e_sc
             key.imag = l_key
@@ -690,14 +694,62 @@ class BatchedTraffic:
             self._stream_crossing(spawn, lid)
 
     def _py_update_junctions(self, k: int, ego_x: float) -> None:
-        """A junction of scene k enters or leaves the window: ``Traffic._update_junctions`` on the scene."""
+        """A junction of scene k enters or leaves the window: ``Traffic._update_junctions`` (and
+        ``_fill_crossing``, same rng calls) on the batch's arrays."""
         tr = self._tr[k]
-        self._export_cross(k, tr)
-        tr._update_junctions(ego_x)
-        self.active[k] = tr.active
-        self.next_arrival[k] = tr.next_arrival
-        self.cdirty[k] = tr._cross_dirty
-        self._set_cross_segment(k, tr.cross, tr.cross_j, tr.cross_lane)
+        lo, hi = ego_x - self.behind, ego_x + self.ahead
+        rows: list[tuple] = []
+        rows_j: list[int] = []
+        rows_lane: list[int] = []
+        drop: list[int] = []
+        for j, jn in enumerate(tr.geometry.junctions):
+            inside = lo + JUNCTION_WINDOW_MARGIN <= jn.box_lo and jn.box_hi <= hi - JUNCTION_WINDOW_MARGIN
+            if inside and not self.active[k, j]:
+                self.active[k, j] = True
+                self._fill_crossing(k, tr, j, jn, rows, rows_j, rows_lane)
+            elif not inside and self.active[k, j]:
+                self.active[k, j] = False
+                drop.append(j)
+        if not rows and not drop:
+            return
+        seg = self._seg(self.c_sc, k)
+        cross, cj, cl = self.C[:, seg], self.c_j[seg], self.c_lane[seg]
+        if drop:
+            keep = ~np.isin(cj, drop)
+            cross, cj, cl = cross[:, keep], cj[keep], cl[keep]
+        if rows:
+            cross = np.concatenate([cross, np.array(rows).T], axis=1)
+            cj = np.concatenate([cj, np.array(rows_j, dtype=np.int64)])
+            cl = np.concatenate([cl, np.array(rows_lane, dtype=np.int64)])
+        self._set_cross_segment(k, cross, cj, cl)
+        self.cdirty[k] = True
+
+    def _fill_crossing(self, k, tr, j, jn, rows, rows_j, rows_lane) -> None:
+        """``Traffic._fill_crossing`` of scene k's junction j: the new vehicles as rows."""
+        r = self.cross_length
+        rng = tr.rng
+        for c in range(self.n_lanes):
+            flow = self.cross_flow[k, j, c]
+            self.next_arrival[k, j, c] = float(self.time[k]) + tr._headway(flow) if flow > 0 else math.inf
+            if flow <= 0:
+                continue
+            for a, b in ((-r, float(jn.s_stop[c]) - 3.0), (float(jn.s_exit[c]) + 3.0, r)):
+                v_des, length, width, off = tr._draw_vehicle()
+                s = a + rng.uniform(0.0, 1.0) * tr._spacing(v_des, length, flow) + length / 2
+                placed = []
+                while s + length / 2 <= b:
+                    placed.append((s, v_des, length, width, off))
+                    v_des, length, width, off = tr._draw_vehicle()
+                    s += tr._spacing(v_des, length, flow)
+                v_lead = math.inf
+                for s_i, vd, length, width, off in placed[::-1]:
+                    v0 = min(vd, v_lead)
+                    if b < 0.0:  # on the approach: slow enough to stop at the stop line (2 m/s^2)
+                        v0 = min(v0, math.sqrt(4.0 * max(b + 3.0 - s_i - length / 2, 0.0)))
+                    rows.append(crossing_row(jn, c, s_i, v0, vd, length, width, off))
+                    rows_j.append(j)
+                    rows_lane.append(c)
+                    v_lead = v0
 
     def _sort_cross(self, dirty: np.ndarray) -> None:
         """``Traffic._sort_cross`` in the dirty scenes (the others keep their order)."""
@@ -958,7 +1010,9 @@ class BatchedTraffic:
         base = sc[vi] * L
         x_v = m[X, vi]
         ek = (phase & self.ego_in).nonzero()[0]
-        ego_lane = np.minimum(np.maximum(np.floor(-self.ego_y[ek] / self.lane_width).astype(np.int64), 0), n - 1)
+        ego_lane = np.minimum(
+            np.maximum(np.floor(-self.ego_y[ek] / self.lane_width).astype(np.int64), 0), n - 1
+        )
         gi = np.concatenate([base + lt, base[chg] + lane_now[chg], ek * L + ego_lane])
         ii = np.concatenate([vi, vi[chg], np.full(ek.size, nm, dtype=np.int64)])  # the ego: index nm
         xs = np.concatenate([x_v, x_v[chg], x[ek]])
@@ -1012,7 +1066,13 @@ class BatchedTraffic:
                 row_lane,
             )
             row_sc += [k] * (len(rows) - n0)
-            self._mirror_pending(k, self._tr[k])
+            nxt = self._tr[k]._next
+            for lane in need[k].nonzero()[0].tolist():
+                for edge in (0, 1):
+                    cand = nxt.get((lane, edge))
+                    self.pend_ok[k, lane, edge] = cand is not None
+                    if cand is not None:
+                        self.pend_sp[k, lane, edge] = cand[4]
         if not rows:
             return
         cols = np.zeros((N_MAIN_FIELDS, len(rows)))
@@ -1036,7 +1096,9 @@ class BatchedTraffic:
         a = 0
         for k in scenes:  # the timer draw of Traffic._stream, after the lane loop, per scene
             if counts[k]:  # (the rows of a scene are contiguous)
-                cols[TIMER, a : a + counts[k]] = self._tr[k].rng.uniform(0.0, LANE_CHANGE_DELAY, size=counts[k])
+                cols[TIMER, a : a + counts[k]] = self._tr[k].rng.uniform(
+                    0.0, LANE_CHANGE_DELAY, size=counts[k]
+                )
                 a += counts[k]
         M = np.concatenate([self.M, cols], axis=1)
         m_lane = np.concatenate([self.m_lane, lanes])
