@@ -11,11 +11,14 @@ contiguous slice in the order ``Traffic`` would give.
 Each step is bit-for-bit what ``Traffic.step`` does for every scene (same formulas on the
 same numbers, element by element):
 
-* neighbour search: one stable sort of the main-road entries of all scenes (vehicles, the
-  copies of lane-changing vehicles, the egos, the crossing obstacles) by the complex key
-  ``scene + 1j * (lane * K + s)`` (numpy orders complex numbers lexicographically), so the
-  order inside a scene is exactly ``Traffic``'s ``lane * K + s`` order and leaders never
-  cross scenes; ``searchsorted`` with the same keys;
+* neighbour search: one sort of the main-road entries of all scenes (vehicles, the copies of
+  lane-changing vehicles, the egos, the crossing obstacles) by ``(scene * n_lanes + lane) * K
+  + s``, accepted when it is strictly increasing in (scene, ``Traffic``'s key ``lane * K + s``)
+  (then it is exactly ``Traffic``'s order in every scene, and leaders never cross scenes);
+  otherwise (repeated or too close keys) a stable sort by the complex key
+  ``scene + 1j * (lane * K + s)`` (numpy orders complex numbers lexicographically). A
+  vehicle's leader is the next entry of the sorted order; MOBIL's queries use
+  ``searchsorted`` with the complex keys;
 * per-scene phases (MOBIL every ``MOBIL_CHECK_STEPS``, junction decisions every
   ``JUNCTION_DECISION_STEPS``, spawn checks every ``spawn_check_interval``) are gathered per
   vehicle from each scene's step counter;
