@@ -334,14 +334,8 @@ class MultiLaneVecEnv(VecEnv):
             keep = rank < N_SURROUNDING
             idx, sc, rank = idx[keep], sc[keep], rank[keep]
             h = h_rel[idx]
-            o_sur[sc, rank, 0] = x_e[idx]
-            o_sur[sc, rank, 1] = y_e[idx]
-            o_sur[sc, rank, 2] = np.cos(h)
-            o_sur[sc, rank, 3] = np.sin(h)
-            o_sur[sc, rank, 4] = vs[idx]
-            o_sur[sc, rank, 5] = ls[idx]
-            o_sur[sc, rank, 6] = ws[idx]
-            o_sur[sc, rank, 7] = 1.0
+            rows = np.stack([x_e[idx], y_e[idx], np.cos(h), np.sin(h), vs[idx], ls[idx], ws[idx], np.ones(idx.size)], 1)
+            o_sur.reshape(-1, SUR_FEATURES)[sc * N_SURROUNDING + rank] = rows
         # costs (rewards.cost_terms)
         half_l = 0.5 * (el + ls)
         gap_x = np.maximum(np.abs(x_e) - half_l, 0.0)
