@@ -223,7 +223,7 @@ def test_every_multilane_config_builds_its_algorithm_with_the_papers_update_rati
     if algo != "sac":
         assert isinstance(model.replay_buffer, HierarchicalPrioritizedReplayBuffer)
     if algo == "dsaclag":
-        assert model.cost_limit == 100.0 and model.lagrangian.value == 0.0
+        assert model.cost_limit == 25.0 and model.lagrangian.value == 0.0
 
 
 def test_paper_config_maps_to_constructor_arguments():

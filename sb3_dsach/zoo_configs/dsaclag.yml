@@ -8,11 +8,13 @@ multilane-v0:
   n_timesteps: !!float 4e6           # 2e5 iterations x 20 env steps (paper budget)
   policy: 'MlpPolicy'
   # The paper's constraint is J_c <= 0 on non-negative costs, which a multiplier cannot reach
-  # with multilane-v0's per-step shaping costs (0.3-0.7 per step for the policies seen so far,
-  # terminal penalties included). The budget is therefore a modelling choice of this study:
-  # 100 per episode, about 0.25 per step over a 400-step training episode. One collision
-  # (+100) or out-of-area exit (+400) alone uses up the budget.
-  cost_limit: 100.0
+  # with multilane-v0's per-step shaping costs. The budget is what a safe driver pays: the
+  # scripted driver (0 collisions) pays 17.0 per episode on average on the 100 validation
+  # scenarios (median 13.9, 90th percentile 27.6, 46 s per episode; command in
+  # docs/algorithm.md, "DSACLag"), so 25 per episode lets a driver as safe as it through
+  # in most episodes, and one collision (+100) or out-of-area exit (+400) always violates it.
+  # (The 1e6-step grid of docs/results.md used 100, chosen before the scene had a safe driver.)
+  cost_limit: 25.0
   lagrangian_method: 'dual'          # projected gradient ascent on (mean episode cost - cost_limit)
   lagrangian_lr: 0.005               # a violation of 100 raises lambda_L by 0.5 per update
   n_envs: 20                         # paper: a sample batch of 20 env steps per iteration (MultiLaneVecEnv, one numpy pass)
