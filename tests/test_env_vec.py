@@ -87,6 +87,13 @@ def test_vec_env_api_attributes_methods_and_rendering():
     assert int(venv.ref_lane[0]) == lane + (1 if choice == "right" else -1)
     venv.set_attr("v_ref", 9.5, indices=1)
     assert venv.v_ref[1] == 9.5
+    # a scripted scene placed through env_method is what the batch steps from then on
+    _, info = venv.env_method(
+        "place_scene", {"x": 10.0, "u": 5.0}, vehicles=[{"x": 40.0, "lane": 1, "speed": 3.0}], indices=2
+    )[0]
+    assert info["n_vehicles"] == 1
+    _, _, _, infos = venv.step(np.zeros((3, 2)))
+    assert infos[2]["n_vehicles"] == 1 and infos[2]["distance"] == pytest.approx(10.5)
     assert venv.env_is_wrapped(gym.Wrapper) == [False, False, False]
     frame = venv.render()
     assert frame.ndim == 3 and frame.shape[2] == 3 and frame.std() > 0
