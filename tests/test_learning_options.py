@@ -130,8 +130,8 @@ def test_paper_configs_pin_the_old_replay_and_new_models_get_the_fixed_one():
     for algo in ("dsach", "dsac", "dsaclag"):
         kwargs = prepare_hyperparams(read_hyperparams(conf_file(algo), "multilane-v0")).algo_kwargs
         assert kwargs["replay_buffer_kwargs"] == dict(
-            priority_indicator="squared_td", priority_exponent=1.0, importance_exponent=0.4,
-            importance_exponent_final=None,
+            priority_indicator="squared_td", priority_exponent=1.0, type_share_exponent=0.5,
+            importance_exponent=0.4, importance_exponent_final=None,
         )  # fmt: skip
         assert kwargs["actor_importance_weights"] is False
     model = DSACH("MlpPolicy", pendulum(), replay_buffer_class=HierarchicalPrioritizedReplayBuffer, **SMALL)

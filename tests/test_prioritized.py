@@ -21,12 +21,15 @@ def make_buffer(events, size=None, **kwargs):
 def test_rare_events_are_sampled_above_their_buffer_share():
     np.random.seed(0)
     events = ["collision"] * 10 + ["normal"] * 990
-    buf = make_buffer(events)
+    buf = make_buffer(events, type_share_exponent=0.5)
     hits = sum((buf.sample(256).rewards.numpy().ravel() < 10).sum() for _ in range(40))
     share = hits / (40 * 256)
     # equal priorities, kappa = 0.5: P(collision) = sqrt(10) / (sqrt(10) + sqrt(990)) ~ 0.091 vs share 0.01
     assert share == pytest.approx(np.sqrt(10) / (np.sqrt(10) + np.sqrt(990)), abs=0.015)
     assert share > 5 * 0.01
+    # the default kappa = 0.9: 10^0.9 / (10^0.9 + 990^0.9) ~ 0.016, 1.6x the share
+    buf = make_buffer(events)
+    np.testing.assert_allclose(buf.type_probabilities()[2], 10**0.9 / (10**0.9 + 990**0.9), rtol=1e-9)
 
 
 def test_type_share_exponent_one_is_flat_prioritized_replay():

@@ -21,9 +21,12 @@ orders of magnitude above their share (docs/results.md).
 
 ``kappa`` (``type_share_exponent``) is the mixing rule the paper leaves open. With
 ``kappa = 1`` the rule collapses to flat proportional PER (``P(k) = S_k / S``); with
-``kappa < 1`` small types get more than their share: at ``kappa = 0.5`` (default) a type
-that is 0.1 % of the buffer with average priority is drawn about 30x more often than its
-share. ``kappa = 0`` weights the types by mean priority only.
+``kappa < 1`` small types get more than their share: at ``kappa = 0.5`` (sb3_dsach <= 0.3) a
+type that is 0.1 % of the buffer with average priority is drawn about 30x more often than its
+share, at ``kappa = 0.9`` (default) about 2x. ``kappa = 0`` weights the types by mean priority
+only. On the buffer of a DSAC-H run at 1e6 steps (docs/algorithm.md) collisions, 0.43 % of it,
+filled 81x their share of the batches with ``delta^2, alpha 1, kappa 0.5``, and 3.6x with the
+defaults ``|delta|^0.6, kappa 0.9``.
 
 Importance-sampling weights ``w_i = (N P(i))^(-beta) / max_batch w`` correct the bias
 (``P(i) = P(k) P(i | k)``, ``N`` transitions stored); the algorithms multiply the
@@ -98,7 +101,7 @@ class HierarchicalPrioritizedReplayBuffer(CostReplayBuffer):
         optimize_memory_usage: bool = False,
         handle_timeout_termination: bool = True,
         priority_exponent: float = 0.6,
-        type_share_exponent: float = 0.5,
+        type_share_exponent: float = 0.9,
         importance_exponent: float = 0.4,
         priority_eps: float = 1e-6,
         default_event: str | None = None,

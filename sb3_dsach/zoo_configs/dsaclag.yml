@@ -35,8 +35,9 @@ multilane-v0:
   # The prioritized replay as sb3_dsach <= 0.3 ran it (the paper's indicator pri = delta^2 taken
   # literally, alpha 1, beta fixed at 0.4, actor batch unweighted), pinned so that this entry keeps
   # reproducing the runs of docs/results.md; the buffer's and the algorithms' defaults are now
-  # |delta|^0.6, beta annealed to 1, importance-weighted actor (docs/algorithm.md, "Replay").
-  replay_buffer_kwargs: "dict(priority_indicator='squared_td', priority_exponent=1.0, importance_exponent=0.4, importance_exponent_final=None)"
+  # |delta|^0.6, type mixing kappa 0.9, beta annealed to 1, importance-weighted actor
+  # (docs/algorithm.md, "Hierarchical prioritized replay").
+  replay_buffer_kwargs: "dict(priority_indicator='squared_td', priority_exponent=1.0, type_share_exponent=0.5, importance_exponent=0.4, importance_exponent_final=None)"
   actor_importance_weights: false
   # The Lagrangian loss divides only the Q terms by (1 + lambda) (DSACLag's default); the runs of
   # docs/results.md divided the entropy term too: scale_entropy: true reproduces them.
