@@ -5,7 +5,9 @@ from gymnasium import spaces
 from sb3_dsach.replay.prioritized import EVENT_TYPES, HierarchicalPrioritizedReplayBuffer
 
 #: the priorities of sb3_dsach <= 0.3 (and of zoo_configs/dsach.yml): pri = delta^2, alpha 1, beta fixed
-SQUARED = dict(priority_indicator="squared_td", priority_exponent=1.0, importance_exponent_final=None)
+SQUARED = dict(
+    priority_indicator="squared_td", priority_exponent=1.0, type_share_exponent=0.5, importance_exponent_final=None
+)
 OBS = spaces.Box(-1, 1, (3,), np.float32)
 ACT = spaces.Box(-1, 1, (2,), np.float32)
 
