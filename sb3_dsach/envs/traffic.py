@@ -370,6 +370,8 @@ class Traffic:
     def populate_main(self, ego_x: float) -> None:
         """Fill the window around ``ego_x`` with every main-road lane's stream."""
         lo, hi = ego_x - self.behind, ego_x + self.ahead
+        cols: list[tuple] = []
+        lanes: list[int] = []
         for lane in range(self.n_lanes):
             flow = self.flow[lane]
             if flow <= 0:
@@ -384,10 +386,17 @@ class Traffic:
             # a follower never starts faster than its leader
             order = placed if self.lane_dir[lane] < 0 else placed[::-1]
             v_lead = math.inf
+            y0, direction = float(self.lane_y[lane]), self.lane_dir[lane]
             for x_i, vd, length, width, off in order:
                 v0 = min(vd, v_lead)
-                self.add_main(x_i, lane, v0, vd, length, width, off)
+                # add_main's column (its timer draw in the same order), appended once per lane
+                timer = self.rng.uniform(0, LANE_CHANGE_DELAY)
+                cols.append((x_i, float(y0 + off), v0, vd, length, width, off, timer, 0.0, direction))
+                lanes.append(lane)
                 v_lead = v0
+        if cols:
+            self.main = np.concatenate([self.main, np.array(cols, dtype=np.float64).T], axis=1)
+            self.lane = np.concatenate([self.lane, np.array(lanes, dtype=np.int64)])
 
     def populate_crossing(self, ego_x: float) -> None:
         """Activate (and fill) the junctions inside the window around ``ego_x``."""

@@ -265,9 +265,7 @@ class MultiLaneVecEnv(VecEnv):
                 options = [k for k in (lane - 1, lane, lane + 1) if 0 <= k < self._lanes]
                 self.ref_lane[i] = options[shell.np_random.integers(len(options))]
         obs, rewards, infos = self._evaluate(self.a_x - self.a_x_prev, self.delta - self.delta_prev)
-        crashed = np.array([info["crashed"] for info in infos])
-        out_of_area = np.array([info["out_of_area"] for info in infos])
-        arrived = np.array([info["arrived"] for info in infos])
+        crashed, out_of_area, arrived = self._outcome
         terminated = crashed | out_of_area | (arrived & self._arrival_terminates)
         truncated = ~terminated & (arrived | (self.time >= self._duration - 1e-9))
         dones = terminated | truncated
@@ -300,7 +298,8 @@ class MultiLaneVecEnv(VecEnv):
         # collisions
         el, ew = self._ego_length, self._ego_width
         reach = 0.5 * math.hypot(el, ew) + 0.5 * np.hypot(ls, ws)
-        near = x_e * x_e + y_e * y_e < reach * reach
+        d2 = x_e * x_e + y_e * y_e
+        near = d2 < reach * reach
         crashed = np.zeros(n, dtype=bool)
         if near.any():
             hit = rectangles_overlap(x_e[near], y_e[near], h_rel[near], ls[near], ws[near], el, ew)
@@ -323,7 +322,6 @@ class MultiLaneVecEnv(VecEnv):
         priority[(lane_offset == 0) & (rel_x >= 0.0) & (rel_x <= d_front)] = PRIORITY_LEADER
         # surrounding block (observation.surrounding_block): per scene, by priority then distance
         o_sur = np.zeros((n, N_SURROUNDING, SUR_FEATURES))
-        d2 = x_e * x_e + y_e * y_e
         idx = (d2 <= self._perception * self._perception).nonzero()[0]
         if idx.size:
             key = priority[idx] * 1.0e9 + d2[idx]
@@ -402,6 +400,7 @@ class MultiLaneVecEnv(VecEnv):
         vec[:, 29:] = o_sur.reshape(n, -1)
         vec *= self._scale
         obs = vec.astype(np.float32)
+        self._outcome = (crashed, out_of_area, arrived)
         # events and infos (the single env's keys and types)
         braking = (self.a_x < self._braking_threshold) | (front_gap < self._braking_gap)
         event = np.where(crashed, 0, np.where(out_of_area, 1, np.where(braking, 2, 3))).tolist()
