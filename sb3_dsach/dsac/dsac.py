@@ -416,11 +416,25 @@ class DSAC(OffPolicyAlgorithm):
                 logs.setdefault(key, []).append(value)
 
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        if logs:  # one host sync per train() call
-            keys = list(logs)
-            means = th.stack([th.stack(logs[k]).float().mean() for k in keys]).tolist()
-            for key, value in zip(keys, means):
-                self.logger.record(f"train/{key}", value)
+        # The logger keeps only the last value of a key until it dumps, so the means of this call
+        # are computed when they are read (dump_logs, the end of learn, flush_train_logs), not at
+        # every train() call: with one gradient step per call that saved a host sync per step.
+        self._pending_train_logs = logs if logs else None
+
+    def flush_train_logs(self) -> None:
+        """Record the means of the last ``train()`` call's values (``train/<key>``) in the logger."""
+        logs = getattr(self, "_pending_train_logs", None)
+        if not logs:
+            return
+        self._pending_train_logs = None
+        keys = list(logs)
+        means = th.stack([th.stack(logs[k]).float().mean() for k in keys]).tolist()  # one host sync
+        for key, value in zip(keys, means):
+            self.logger.record(f"train/{key}", value)
+
+    def dump_logs(self) -> None:
+        self.flush_train_logs()
+        super().dump_logs()
 
     def learn(
         self: SelfDSAC,
@@ -431,7 +445,7 @@ class DSAC(OffPolicyAlgorithm):
         reset_num_timesteps: bool = True,
         progress_bar: bool = False,
     ) -> SelfDSAC:
-        return super().learn(
+        model = super().learn(
             total_timesteps=total_timesteps,
             callback=callback,
             log_interval=log_interval,
@@ -439,6 +453,8 @@ class DSAC(OffPolicyAlgorithm):
             reset_num_timesteps=reset_num_timesteps,
             progress_bar=progress_bar,
         )
+        self.flush_train_logs()
+        return model
 
     def set_parameters(
         self,
@@ -466,6 +482,9 @@ class DSAC(OffPolicyAlgorithm):
             "critic_target",
             "_actor_params",
             "_target_pairs",
+            "_critic_target_pairs",
+            "_actor_target_pairs",
+            "_pending_train_logs",
         ]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:

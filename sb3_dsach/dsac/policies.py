@@ -338,6 +338,9 @@ class DSACPolicy(BasePolicy):
         return self.actor(observation, deterministic)
 
     def set_training_mode(self, mode: bool) -> None:
+        # SB3 switches modes three times per collect/train cycle; each switch walks every module
+        if self.training == mode and self.actor.training == mode and self.critic.training == mode:
+            return
         self.actor.set_training_mode(mode)
         self.critic.set_training_mode(mode)
         self.training = mode
