@@ -184,6 +184,11 @@ def test_trainer_picks_the_batched_env_for_multilane_scenes(tmp_path):
     assert resolve_vec_env("auto", "multilane-v0", prepare_hyperparams({"n_timesteps": 10})) == "dummy"
     with pytest.raises(ValueError, match="multilane-v0 scenes only, got env 'Pendulum-v1'"):
         resolve_vec_env("batched", "Pendulum-v1", setup)
+    from sb3_dsach.envs.vec_env import config_from_env_kwargs
+
+    assert config_from_env_kwargs({"config": {"duration": 3.0}}) == {"duration": 3.0}
+    with pytest.raises(ValueError, match=r"env_kwargs \['render_mode'\] are not options of MultiLaneVecEnv"):
+        config_from_env_kwargs({"render_mode": "rgb_array"})
     args = build_parser().parse_args(
         [
             "--algo", "dsach", "--env", "multilane-v0", "--log-dir", str(tmp_path / "run"), "--timesteps", "200",

@@ -173,8 +173,9 @@ class MultiLaneEnv(AbstractEnv):
         self.state = (0.0, y, phi, u, 0.0, 0.0)
         tr.set_ego(y, u)
 
-    def _draw_reference_lane(self) -> int:
-        lane = self.geometry.ego_lane_of(self.state[1])
+    def _draw_reference_lane(self, y: float | None = None) -> int:
+        """A lane next to (or of) the ego's lane at ``y`` (default: the ego's), from the env's generator."""
+        lane = self.geometry.ego_lane_of(self.state[1] if y is None else y)
         options = [k for k in (lane - 1, lane, lane + 1) if 0 <= k < self.geometry.lanes]
         return int(options[self.np_random.integers(len(options))])
 

@@ -42,15 +42,7 @@ from sb3_dsach.envs.dynamics import (
     STEER_MAX,
 )
 from sb3_dsach.envs.multilane import MultiLaneEnv
-from sb3_dsach.envs.observation import (
-    N_SURROUNDING,
-    OBS_SIZE,
-    PRIORITY_CROSSING,
-    PRIORITY_LEADER,
-    PRIORITY_NEIGHBOUR,
-    PRIORITY_OTHER,
-    SUR_FEATURES,
-)
+from sb3_dsach.envs.observation import N_SURROUNDING, OBS_SIZE, SUR_FEATURES, slot_priority
 from sb3_dsach.envs.rewards import rectangles_overlap
 
 _TWO_PI = 2.0 * math.pi
@@ -261,9 +253,7 @@ class MultiLaneVecEnv(VecEnv):
         for i in np.flatnonzero(self._redraw_p > 0.0):
             shell = self.shells[i]
             if shell.np_random.random() < self._redraw_p[i]:
-                lane = self._ego_lane(y[i : i + 1])[0]
-                options = [k for k in (lane - 1, lane, lane + 1) if 0 <= k < self._lanes]
-                self.ref_lane[i] = options[shell.np_random.integers(len(options))]
+                self.ref_lane[i] = shell._draw_reference_lane(float(y[i]))
         obs, rewards, infos = self._evaluate(self.a_x - self.a_x_prev, self.delta - self.delta_prev)
         crashed, out_of_area, arrived = self._outcome
         terminated = crashed | out_of_area | (arrived & self._arrival_terminates)
@@ -312,14 +302,8 @@ class MultiLaneVecEnv(VecEnv):
         in_lanes = (ys >= -self._half_width) & (ys <= 0.0)
         lane_offset = np.where(in_lanes, np.floor(-ys / self._lane_width) - ego_lane[scene], 99.0)
         same_direction = direction > 0.0
-        # slot priority (observation.slot_priority)
         d_front = cw["d_front"]
-        priority = np.full(scene.shape, PRIORITY_OTHER, dtype=np.int64)
-        priority[pending] = PRIORITY_CROSSING
-        rel_x = xs - x[scene]
-        window = (rel_x >= -self._obs_behind) & (rel_x <= d_front)
-        priority[same_direction & window & (np.abs(lane_offset) <= 1)] = PRIORITY_NEIGHBOUR
-        priority[(lane_offset == 0) & (rel_x >= 0.0) & (rel_x <= d_front)] = PRIORITY_LEADER
+        priority = slot_priority(xs - x[scene], lane_offset, same_direction, pending, d_front, self._obs_behind)
         # surrounding block (observation.surrounding_block): per scene, by priority then distance
         o_sur = np.zeros((n, N_SURROUNDING, SUR_FEATURES))
         idx = (d2 <= self._perception * self._perception).nonzero()[0]
@@ -476,6 +460,19 @@ class MultiLaneVecEnv(VecEnv):
         if self.render_mode is None:
             return None
         return self._sync_shell(0).render()
+
+
+#: env ids that ``MultiLaneVecEnv`` batches (the trainer and the rl-zoo3 bridge ask)
+MULTILANE_IDS = ("multilane-v0", "sb3_dsach:multilane-v0")
+
+
+def config_from_env_kwargs(env_kwargs: dict | None) -> dict | None:
+    """The ``config`` of gym.make-style ``env_kwargs``: the only key ``MultiLaneVecEnv`` takes."""
+    kwargs = dict(env_kwargs or {})
+    config = kwargs.pop("config", None)
+    if kwargs:
+        raise ValueError(f"env_kwargs {sorted(kwargs)} are not options of MultiLaneVecEnv (only 'config')")
+    return config
 
 
 def make_multilane_vec_env(

@@ -280,7 +280,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def resolve_vec_env(vec_env: str, env_id: str, setup: TrainingSetup) -> str:
     """``--vec-env auto`` -> ``batched`` for multilane-v0 with several scenes and no wrapper, else ``dummy``."""
-    is_multilane = env_id in ("multilane-v0", "sb3_dsach:multilane-v0")
+    from sb3_dsach.envs.vec_env import MULTILANE_IDS
+
+    is_multilane = env_id in MULTILANE_IDS
     if vec_env == "auto":
         return "batched" if is_multilane and setup.n_envs > 1 and setup.env_wrapper is None else "dummy"
     if vec_env == "batched":
@@ -299,14 +301,14 @@ def _make_vec_env(
 
     vec_env = resolve_vec_env(vec_env, env_id, setup)
     if vec_env == "batched":
-        from sb3_dsach.envs.vec_env import make_multilane_vec_env
+        from sb3_dsach.envs.vec_env import config_from_env_kwargs, make_multilane_vec_env
 
-        kwargs = dict(setup.env_kwargs)
-        config = kwargs.pop("config", None)
-        if kwargs:
-            raise ValueError(f"env_kwargs {sorted(kwargs)} are not options of MultiLaneVecEnv (only 'config')")
         return make_multilane_vec_env(
-            setup.n_envs, seed=seed, config=config, monitor_dir=monitor_dir, monitor_override_existing=not append
+            setup.n_envs,
+            seed=seed,
+            config=config_from_env_kwargs(setup.env_kwargs),
+            monitor_dir=monitor_dir,
+            monitor_override_existing=not append,
         )
     spec = gym.spec(env_id)
 

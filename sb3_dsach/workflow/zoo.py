@@ -229,11 +229,10 @@ def _resume_dir(log_folder: str, algo: str, env_id: str, resume: str) -> Path:
     return run_dir
 
 
-MULTILANE_IDS = ("multilane-v0", "sb3_dsach:multilane-v0")
-
-
 def _use_batched(manager: Any, n_envs: int, eval_env: bool, vec_env: str) -> bool:
     """``--multilane-vec-env``: auto = the batched scenes for multilane-v0 training envs with n_envs > 1."""
+    from sb3_dsach.envs.vec_env import MULTILANE_IDS
+
     if vec_env == "off" or eval_env or manager.env_name.gym_id not in MULTILANE_IDS:
         return False
     if manager.env_wrapper is not None:
@@ -246,12 +245,9 @@ def _use_batched(manager: Any, n_envs: int, eval_env: bool, vec_env: str) -> boo
 @contextlib.contextmanager
 def _batched_make_vec_env(env_kwargs: dict[str, Any] | None, monitor_kwargs: dict[str, Any]) -> Iterator[None]:
     """rl-zoo3's ``make_vec_env`` call replaced by :func:`sb3_dsach.envs.vec_env.make_multilane_vec_env`."""
-    from sb3_dsach.envs.vec_env import make_multilane_vec_env
+    from sb3_dsach.envs.vec_env import config_from_env_kwargs, make_multilane_vec_env
 
-    kwargs = dict(env_kwargs or {})
-    config = kwargs.pop("config", None)
-    if kwargs:
-        raise ValueError(f"env_kwargs {sorted(kwargs)} are not options of MultiLaneVecEnv (only 'config')")
+    config = config_from_env_kwargs(env_kwargs)
 
     def make(env_id: Any, n_envs: int = 1, seed: int | None = None, monitor_dir: str | None = None, **_: Any):
         return make_multilane_vec_env(
