@@ -520,6 +520,7 @@ def train(
     model_path = Path(model_path) if model_path is not None else log_dir / MODEL_NAME
     model.save(model_path)
     env.close()
+    model.logger.close()  # the run's progress.csv / TensorBoard files (the logger was made here)
     print(f"[train] {model.num_timesteps} steps; model saved to {model_path}")
     lock.release()
     return model
