@@ -86,6 +86,7 @@ from sb3_dsach.envs.traffic import (
     V,
     X,
     Y,
+    advance_main,
     crossing_row,
     idm_acceleration,
     idm_free,
@@ -566,16 +567,7 @@ class BatchedTraffic:
                         leader,
                     )
 
-        np.minimum(np.maximum(acc, -ACC_MAX, out=acc), ACC_MAX, out=acc)
-        v_new = np.maximum(v + acc * dt, 0.0)
-        m[V] = v_new
-        m[X] += direction * v_new * dt
-        y_target = self.lane_y[self.m_lane] + m[OFF]
-        # bounded lateral speed, and no sideways motion without forward motion (|vy| <= 0.25 v)
-        vy_max = np.minimum(0.25 * v_new, self.lat_speed)
-        vy = np.minimum(np.maximum((y_target - m[Y]) * (1.0 / self.lat_tau), -vy_max), vy_max)
-        m[VY] = vy
-        m[Y] += vy * dt
+        advance_main(m, acc, self.lane_y[self.m_lane], dt, self.lat_speed, self.lat_tau)
 
     def _mobil(self, idx, acc, lane_now, s, e_lane, e_s, e_v, e_len, e_vdes, n_real, order, leader) -> None:
         n, L = self.lanes, self.n_lanes

@@ -173,6 +173,27 @@ def crossing_row(
     )
 
 
+def advance_main(
+    m: np.ndarray, acc: np.ndarray, lane_y_target: np.ndarray, dt: float, lat_speed: float, lat_tau: float
+) -> None:
+    """Integrate main-road vehicles (rows of ``m``, in place) over dt with accelerations ``acc``.
+
+    ``acc`` is clipped to +-ACC_MAX (in place); speeds stay >= 0; the lateral motion is a
+    first-order approach to the target lane centre ``lane_y_target`` plus the vehicle's offset,
+    with a lateral speed bounded by ``lat_speed`` and by 0.25 v (no sideways motion without
+    forward motion).
+    """
+    np.minimum(np.maximum(acc, -ACC_MAX, out=acc), ACC_MAX, out=acc)
+    v_new = np.maximum(m[V] + acc * dt, 0.0)
+    m[V] = v_new
+    m[X] += m[DIR] * v_new * dt
+    y_target = lane_y_target + m[OFF]
+    vy_max = np.minimum(0.25 * v_new, lat_speed)
+    vy = np.minimum(np.maximum((y_target - m[Y]) * (1.0 / lat_tau), -vy_max), vy_max)
+    m[VY] = vy
+    m[Y] += vy * dt
+
+
 class Traffic:
     """Main-road and crossing traffic of one episode, as arrays.
 
@@ -550,16 +571,7 @@ class Traffic:
                     leader,
                 )
 
-        np.minimum(np.maximum(acc, -ACC_MAX, out=acc), ACC_MAX, out=acc)
-        v_new = np.maximum(v + acc * dt, 0.0)
-        m[V] = v_new
-        m[X] += direction * v_new * dt
-        y_target = self.lane_y[self.lane] + m[OFF]
-        # bounded lateral speed, and no sideways motion without forward motion (|vy| <= 0.25 v)
-        vy_max = np.minimum(0.25 * v_new, self.lat_speed)
-        vy = np.minimum(np.maximum((y_target - m[Y]) * (1.0 / self.lat_tau), -vy_max), vy_max)
-        m[VY] = vy
-        m[Y] += vy * dt
+        advance_main(m, acc, self.lane_y[self.lane], dt, self.lat_speed, self.lat_tau)
 
     def _mobil(
         self, idx, acc, lane_now, s, e_lane, e_s, e_v, e_len, e_vdes, n_real, order, sk, leader
