@@ -153,3 +153,38 @@ def test_learn_anneals_beta_with_the_training_progress():
     # the last train() call ran near the end of the 400 steps: beta close to 1
     assert 0.9 < model.replay_buffer.importance_exponent <= 1.0
     assert np.isfinite(model.logger.name_to_value["train/critic_loss"])
+
+
+def test_tuned_entry_is_the_paper_entry_with_the_fixes_and_is_found_by_name():
+    import yaml
+
+    from sb3_dsach.workflow.training import prepare_hyperparams, read_hyperparams, resolve_conf_file
+    from sb3_dsach.workflow.zoo import with_bundled_conf_file
+    from sb3_dsach.zoo_configs import bundled_algorithms, conf_file
+
+    paper = yaml.safe_load(conf_file("dsach").read_text())["multilane-v0"]
+    tuned = yaml.safe_load(conf_file("dsach_tuned").read_text())["multilane-v0"]
+    changed = {key for key in paper.keys() | tuned.keys() if paper.get(key, "absent") != tuned.get(key, "absent")}
+    assert changed == {
+        "cost_budget", "normalize_cost", "replay_buffer_kwargs", "actor_importance_weights",
+        "target_update_schedule",
+    }  # fmt: skip
+    # found by name by both trainers, and not taken for an algorithm
+    assert resolve_conf_file("dsach_tuned") == conf_file("dsach_tuned")
+    assert with_bundled_conf_file(["--conf-file", "dsach_tuned"], "dsach") == [
+        "--conf-file",
+        str(conf_file("dsach_tuned")),
+    ]
+    assert with_bundled_conf_file(["--conf-file=dsach_tuned"], "dsach") == [f"--conf-file={conf_file('dsach_tuned')}"]
+    assert bundled_algorithms() == ["dsac", "dsach", "dsaclag", "sac"]
+    with pytest.raises(ValueError, match="--conf-file 'dsach_tunned' is neither a file nor a bundled config"):
+        resolve_conf_file("dsach_tunned")
+    # the model it builds: the fixed replay, the budget, critic-step targets
+    kwargs = prepare_hyperparams(read_hyperparams(conf_file("dsach_tuned"), "multilane-v0")).algo_kwargs
+    kwargs = {**kwargs, "buffer_size": 64, "learning_starts": 64, "policy_kwargs": dict(net_arch=[16])}
+    model = DSACH(env=pendulum(), **kwargs)
+    buf = model.replay_buffer
+    assert isinstance(buf, HierarchicalPrioritizedReplayBuffer)
+    assert (buf.priority_indicator, buf.priority_exponent, buf.type_share_exponent) == ("abs_td", 0.6, 0.9)
+    assert (model.cost_budget, model.normalize_cost, model.target_update_schedule) == (0.1, True, "critic")
+    assert model.actor_importance_weights is True and model.harmonic_rho == 0.9 and model.policy_delay == 2

@@ -37,7 +37,7 @@ import gymnasium as gym
 import numpy as np
 
 from sb3_dsach.workflow.registry import ALGORITHMS, algorithm_class
-from sb3_dsach.zoo_configs import conf_file
+from sb3_dsach.zoo_configs import bundled_names, conf_file
 
 if TYPE_CHECKING:
     from stable_baselines3.common.callbacks import BaseCallback
@@ -51,6 +51,19 @@ ZOO_ONLY_KEYS = ("normalize", "frame_stack", "callback", "vec_env_wrapper", "mon
 def default_conf_file(algo: str) -> Path | None:
     """The package's bundled ``sb3_dsach/zoo_configs/<algo>.yml``, if there is one."""
     return conf_file(algo)
+
+
+def resolve_conf_file(value: str | os.PathLike) -> Path:
+    """A ``--conf-file`` value: a YAML path, or the name of a bundled file (``dsach_tuned``)."""
+    path = Path(value)
+    if path.is_file():
+        return path
+    bundled = conf_file(str(value)) if path.suffix == "" and path.name == str(value) else None
+    if bundled is not None:
+        return bundled
+    raise ValueError(
+        f"--conf-file {str(value)!r} is neither a file nor a bundled config (bundled: {bundled_names()})"
+    )
 
 
 def read_hyperparams(conf_file: str | os.PathLike, env_id: str) -> dict[str, Any]:
@@ -208,8 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--conf-file",
         default=None,
-        help="rl-zoo3 style YAML hyper-parameters (entry named like --env, else 'default'); "
-        "default: the bundled sb3_dsach/zoo_configs/<algo>.yml",
+        help="rl-zoo3 style YAML hyper-parameters (entry named like --env, else 'default'), a path or "
+        "the name of a bundled file (dsach_tuned); default: the bundled sb3_dsach/zoo_configs/<algo>.yml",
     )
     parser.add_argument(
         "--hyperparams",
@@ -428,7 +441,7 @@ def train(
         conf_file = None
         hyperparams = dict(hyperparams)
     else:
-        conf_file = args.conf_file if args.conf_file is not None else default_conf_file(args.algo)
+        conf_file = resolve_conf_file(args.conf_file) if args.conf_file is not None else default_conf_file(args.algo)
         if conf_file is not None:
             hyperparams = read_hyperparams(conf_file, args.env)
             print(f"[train] hyper-parameters for {args.env} from {conf_file}")

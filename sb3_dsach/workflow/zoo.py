@@ -178,12 +178,24 @@ def with_bundled_conf_file(args: list[str], algo: str) -> list[str]:
     """``args`` plus ``--conf-file <bundled algo.yml>`` when they name none and the package has one.
 
     rl-zoo3 would otherwise look for its own ``hyperparams/<algo>.yml``, which has no entry for
-    the sb3_dsach algorithms.
+    the sb3_dsach algorithms. A ``--conf-file`` value that names a bundled file (``dsach_tuned``)
+    and is not a path is replaced by that file's path (rl-zoo3 would import it as a module).
     """
-    named = any(arg in ("-conf", "--conf-file") or arg.startswith("--conf-file=") for arg in args)
+    args = list(args)
+    for i, arg in enumerate(args):
+        flag, eq, value = arg.partition("=")
+        if flag not in ("-conf", "--conf-file"):
+            continue
+        j = i if eq else i + 1
+        value = value if eq else (args[j] if j < len(args) else "")
+        bundled = conf_file(value) if value and not os.path.exists(value) and os.sep not in value else None
+        if bundled is not None:
+            args[j] = f"{flag}={bundled}" if eq else str(bundled)
+            print(f"[zoo] hyper-parameters from the bundled {bundled}")
+        return args
     bundled = conf_file(algo)
-    if named or bundled is None:
-        return list(args)
+    if bundled is None:
+        return args
     print(f"[zoo] hyper-parameters from the bundled {bundled}")
     return [*args, "--conf-file", str(bundled)]
 

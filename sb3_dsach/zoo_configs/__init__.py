@@ -1,7 +1,9 @@
 """The rl-zoo3 style hyper-parameter files shipped with the package (``<algo>.yml``).
 
 One file per algorithm, one entry per env id (``multilane-v0`` holds the paper's values) plus
-``default``. Both trainers use the bundled file when no ``--conf-file`` is given:
+``default``; named variants sit beside them as ``<algo>_<name>.yml`` (``dsach_tuned.yml``: DSAC-H
+with the learning issue's fixes, docs/results.md), and ``--conf-file dsach_tuned`` finds them by
+name. Both trainers use the bundled file when no ``--conf-file`` is given:
 ``sb3-dsach train`` and ``sb3-dsach zoo train`` (also with ``-optimize``); ``zoo enjoy`` and
 ``zoo record_video`` read the run's own saved config. Copy a file to change it.
 """
@@ -10,17 +12,22 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["CONFIG_DIR", "bundled_algorithms", "conf_file"]
+__all__ = ["CONFIG_DIR", "bundled_algorithms", "bundled_names", "conf_file"]
 
 CONFIG_DIR = Path(__file__).resolve().parent
 
 
-def bundled_algorithms() -> list[str]:
-    """The algorithm names that have a bundled file."""
+def bundled_names() -> list[str]:
+    """The names of all bundled files: the algorithms' and the named variants (``dsach_tuned``)."""
     return sorted(path.stem for path in CONFIG_DIR.glob("*.yml"))
 
 
-def conf_file(algo: str) -> Path | None:
-    """The bundled ``<algo>.yml``, or ``None`` when the package has none for ``algo``."""
-    path = CONFIG_DIR / f"{algo}.yml"
+def bundled_algorithms() -> list[str]:
+    """The algorithm names that have a bundled file (the variants ``<algo>_<name>`` left out)."""
+    return [name for name in bundled_names() if "_" not in name]
+
+
+def conf_file(name: str) -> Path | None:
+    """The bundled ``<name>.yml`` (an algorithm or a variant), or ``None`` when there is none."""
+    path = CONFIG_DIR / f"{name}.yml"
     return path if path.is_file() else None

@@ -21,6 +21,7 @@ multilane-v0:
   harmonic_rho: 0.9                  # paper
   harmonic_max_iter: 20              # paper
   cost_weight: 1.0                   # paper lambda
+  normalize_cost_gradient: false     # paper (and DSACH's default)
   buffer_size: 1000000
   learning_starts: 10000
   replay_buffer_class: sb3_dsach.replay.prioritized.HierarchicalPrioritizedReplayBuffer
