@@ -7,6 +7,7 @@ from sb3_dsach.workflow.experiment import (
     best_run,
     comparison_markdown,
     main,
+    parse_arms,
     run_experiment,
     run_grid,
     summarise,
@@ -53,15 +54,43 @@ def test_run_arguments_resume_and_unknown_algorithm():
         main(["--timesteps", "0"])
 
 
+def test_arms_of_one_algorithm_with_two_configs():
+    from sb3_dsach.zoo_configs import conf_file
+
+    arms = parse_arms(["dsac", "dsach", "dsach:dsach_tuned"])
+    assert arms == [("dsac", "", None), ("dsach", "", None), ("dsach", "dsach_tuned", str(conf_file("dsach_tuned")))]
+    assert parse_arms(["dsach"], conf_dir="/cfg") == [("dsach", "", "/cfg/dsach.yml")]
+    for bad, message in (
+        (["ppo:dsach_tuned"], "unknown algorithm 'ppo' in --algos 'ppo:dsach_tuned'"),
+        (["dsach:nope"], "--algos 'dsach:nope': --conf-file 'nope' is neither a file nor a bundled config"),
+        (["dsach", "dsach"], "--algos names an arm twice"),
+    ):
+        with pytest.raises(SystemExit, match=message):
+            parse_arms(bad)
+    tuned = RunSpec("dsach", 1, 10, conf_file=arms[2][2], label="dsach_tuned")
+    assert tuned.name == "dsach_tuned_seed1" and tuned.arm == "dsach_tuned"
+    argv = tuned.train_argv("/tmp/x")
+    assert argv[argv.index("--algo") + 1] == "dsach" and argv[argv.index("--conf-file") + 1] == arms[2][2]
+    specs = [RunSpec("dsach", 0, 10), tuned]
+    metrics = {"dsach_seed0": fake_metrics(0.2, 0.0), "dsach_tuned_seed1": fake_metrics(0.9, 0.0)}
+    assert set(summarise(specs, metrics)) == {"dsach", "dsach_tuned"}
+    assert "| **dsach_tuned** (1 seed) | 0.9 [0.9, 0.9]" in comparison_markdown(specs, metrics, episodes=50)
+    assert best_run(specs, metrics).name == "dsach_tuned_seed1"  # the best DSACH of any arm
+
+
 def test_local_pool_grid_end_to_end(tmp_path):
     specs = [
         RunSpec(algo, 0, 300, eval_freq=150, eval_episodes=1, checkpoint_freq=0, hyperparams=TINY)
         for algo in ("dsac", "dsach")
     ]
-    report = run_experiment(specs, tmp_path, episodes=2, workers=2)
+    report = run_experiment(specs, tmp_path, episodes=2, workers=2, long_route_episodes=1)
     for spec in specs:
         assert (tmp_path / "runs" / spec.name / "model.zip").exists()
         assert (tmp_path / "eval" / spec.name / "metrics.json").exists()
+        long_route = json.loads((tmp_path / "eval_long_route" / spec.name / "metrics.json").read_text())
+        assert long_route["long_route"] is True and long_route["env_config"]["route_length"] == 12_000
+    assert report["long_route"]["episodes"] == 1 and set(report["long_route"]["runs"]) == {"dsac_seed0", "dsach_seed0"}
+    assert "Final evaluation on 1 held-out scenarios on the 12 km long route" in (tmp_path / "comparison.md").read_text()
     assert report["best_dsach"] == "dsach_seed0"
     assert (tmp_path / "training_curves.png").stat().st_size > 10_000
     assert all(path.endswith(".png") for path in report["statistics_figures"])

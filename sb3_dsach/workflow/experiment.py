@@ -1,7 +1,8 @@
 """``python -m sb3_dsach experiment``: the algorithm x seed grid, its evaluation and its figures.
 
 Each run is one ``python -m sb3_dsach train`` process (its own folder under
-``OUT/runs/<algo>_seed<k>``, checkpoints, an evaluation curve logged during training).
+``OUT/runs/<arm>_seed<k>``, checkpoints, an evaluation curve logged during training). An arm is
+an algorithm (``dsach``), or an algorithm with another config, ``ALGO:CONF`` (``dsach:dsach_tuned``).
 Locally the runs share a pool of ``--workers`` processes; with ``--ray-address`` each run
 is a Ray task instead (``pip install sb3_dsach[distributed]``): it trains in a scratch
 folder on whichever node Ray picks and ships the run's small files (model, curves,
@@ -13,6 +14,7 @@ When all runs are done, every final model is evaluated on the same held-out scen
     OUT/comparison.json, OUT/comparison.md   final metrics per run and per algorithm (mean, min, max)
     OUT/training_curves.png                  arrival and collision rate vs env steps, mean and band over seeds
     OUT/eval/<run>/metrics.json, steps.csv   the per-run evaluations
+    OUT/eval_long_route/<run>/               the same on 12 km routes (--long-route-episodes N)
     OUT/stats/                               the paper's statistics figures for the best DSACH run
 
 A run whose ``model.zip`` exists is not trained again, and an interrupted run resumes from
@@ -68,10 +70,16 @@ class RunSpec:
     checkpoint_freq: int = 50_000
     conf_file: str | None = None
     hyperparams: list[str] = field(default_factory=list)
+    #: the arm's name when it is not the algorithm's (``dsach_tuned``: DSACH with another config)
+    label: str = ""
+
+    @property
+    def arm(self) -> str:
+        return self.label or self.algo
 
     @property
     def name(self) -> str:
-        return f"{self.algo}_seed{self.seed}"
+        return f"{self.arm}_seed{self.seed}"
 
     def train_argv(self, log_dir: str | os.PathLike, resume: bool = False) -> list[str]:
         """Arguments of ``python -m sb3_dsach train`` for this run."""
@@ -151,51 +159,65 @@ def run_grid(
 
 
 def evaluate_runs(
-    specs: Sequence[RunSpec], run_dirs: Sequence[Path], out_dir: str | os.PathLike, episodes: int, n_envs: int = 1
+    specs: Sequence[RunSpec],
+    run_dirs: Sequence[Path],
+    out_dir: str | os.PathLike,
+    episodes: int,
+    n_envs: int = 1,
+    long_route: bool = False,
 ) -> dict[str, dict[str, Any]]:
-    """Evaluate each final model on the same held-out scenarios; returns metrics per run name."""
-    from sb3_dsach.workflow.evaluation import evaluate_policy_scenarios, write_results
+    """Evaluate each final model on the same held-out scenarios (``OUT/eval/<run>``; with
+    ``long_route`` their 12 km versions, ``OUT/eval_long_route/<run>``); returns metrics per run name."""
+    from sb3_dsach.workflow.evaluation import evaluate_policy_scenarios, evaluation_config, write_results
     from sb3_dsach.workflow.models import load_model
 
     results: dict[str, dict[str, Any]] = {}
     for spec, run_dir in zip(specs, run_dirs):
-        eval_dir = Path(out_dir) / "eval" / spec.name
+        eval_dir = Path(out_dir) / ("eval_long_route" if long_route else "eval") / spec.name
         metrics_file = eval_dir / "metrics.json"
         if metrics_file.exists() and metrics_file.stat().st_mtime >= (run_dir / "model.zip").stat().st_mtime:
             results[spec.name] = json.loads(metrics_file.read_text())
             continue
         model = load_model(run_dir / "model.zip", algo=spec.algo)
-        result = evaluate_policy_scenarios(model, n_episodes=episodes, env_id=spec.env, n_envs=n_envs, progress=False)
-        write_results(result, eval_dir, extra={"run": spec.name, "algo": spec.algo, "seed": spec.seed})
+        config = evaluation_config(long_route=long_route)
+        result = evaluate_policy_scenarios(
+            model, n_episodes=episodes, env_id=spec.env, env_config=config, n_envs=n_envs, progress=False
+        )
+        extra = {"run": spec.name, "arm": spec.arm, "algo": spec.algo, "seed": spec.seed, "long_route": long_route}
+        extra["env_config"] = config
+        write_results(result, eval_dir, extra=extra)
         results[spec.name] = json.loads(metrics_file.read_text())
     return results
 
 
 def summarise(specs: Sequence[RunSpec], metrics: dict[str, dict[str, Any]]) -> dict[str, dict[str, dict[str, float]]]:
-    """Per algorithm and metric: mean, min and max over its seeds."""
+    """Per arm (algorithm, or algorithm with a named config) and metric: mean, min and max over its seeds."""
     summary: dict[str, dict[str, dict[str, float]]] = {}
-    for algo in dict.fromkeys(spec.algo for spec in specs):
-        rows = [metrics[s.name] for s in specs if s.algo == algo]
-        summary[algo] = {}
+    for arm in dict.fromkeys(spec.arm for spec in specs):
+        rows = [metrics[s.name] for s in specs if s.arm == arm]
+        summary[arm] = {}
         for key, _ in TABLE_METRICS:
             values = np.array([row[key] for row in rows if row.get(key) is not None], dtype=float)
             if values.size:
-                summary[algo][key] = {"mean": float(values.mean()), "min": float(values.min()), "max": float(values.max())}
+                summary[arm][key] = {"mean": float(values.mean()), "min": float(values.min()), "max": float(values.max())}
     return summary
 
 
-def comparison_markdown(specs: Sequence[RunSpec], metrics: dict[str, dict[str, Any]], episodes: int) -> str:
-    """The comparison table: one row per algorithm (mean [min, max] over seeds), then one per run."""
+def comparison_markdown(
+    specs: Sequence[RunSpec], metrics: dict[str, dict[str, Any]], episodes: int, long_route: bool = False
+) -> str:
+    """The comparison table: one row per arm (mean [min, max] over seeds), then one per run."""
     header = "| | " + " | ".join(title for _, title in TABLE_METRICS) + " |"
     rule = "|---" * (len(TABLE_METRICS) + 1) + "|"
-    lines = [f"Final evaluation on {episodes} held-out scenarios (deterministic policy).", "", header, rule]
-    for algo, table in summarise(specs, metrics).items():
-        n = sum(spec.algo == algo for spec in specs)
+    what = f"{episodes} held-out scenarios" + (" on the 12 km long route" if long_route else "")
+    lines = [f"Final evaluation on {what} (deterministic policy).", "", header, rule]
+    for arm, table in summarise(specs, metrics).items():
+        n = sum(spec.arm == arm for spec in specs)
         cells = [
             f"{table[k]['mean']:.3g} [{table[k]['min']:.3g}, {table[k]['max']:.3g}]" if k in table else "-"
             for k, _ in TABLE_METRICS
         ]
-        lines.append(f"| **{algo}** ({n} seed{'s' if n != 1 else ''}) | " + " | ".join(cells) + " |")
+        lines.append(f"| **{arm}** ({n} seed{'s' if n != 1 else ''}) | " + " | ".join(cells) + " |")
     for spec in specs:
         row = metrics[spec.name]
         cells = ["-" if row.get(k) is None else f"{row[k]:.3g}" for k, _ in TABLE_METRICS]
@@ -204,7 +226,7 @@ def comparison_markdown(specs: Sequence[RunSpec], metrics: dict[str, dict[str, A
 
 
 def best_run(specs: Sequence[RunSpec], metrics: dict[str, dict[str, Any]], algo: str = "dsach") -> RunSpec | None:
-    """Highest arrival rate, then lowest collision rate, then lowest cost per step."""
+    """Of the runs of ``algo`` (any arm): highest arrival rate, then lowest collision rate, then lowest cost per step."""
     candidates = [s for s in specs if s.algo == algo]
     if not candidates:
         return None
@@ -225,8 +247,10 @@ def run_experiment(
     workers: int | None = None,
     ray_address: str | None = None,
     eval_envs: int = 1,
+    long_route_episodes: int = 0,
 ) -> dict[str, Any]:
-    """Train the grid, evaluate the final models, write the comparison and the figures."""
+    """Train the grid, evaluate the final models (also on ``long_route_episodes`` 12 km routes),
+    write the comparison and the figures."""
     from sb3_dsach.workflow.plots import plot_statistics, plot_training_curves
 
     out = Path(out_dir)
@@ -238,12 +262,21 @@ def run_experiment(
         "summary": summarise(specs, metrics),
         "episodes": episodes,
     }
-    (out / "comparison.md").write_text(comparison_markdown(specs, metrics, episodes))
+    table = comparison_markdown(specs, metrics, episodes)
+    if long_route_episodes > 0:
+        long_metrics = evaluate_runs(specs, run_dirs, out, long_route_episodes, n_envs=eval_envs, long_route=True)
+        report["long_route"] = {
+            "episodes": long_route_episodes,
+            "runs": {s.name: long_metrics[s.name] for s in specs},
+            "summary": summarise(specs, long_metrics),
+        }
+        table += "\n" + comparison_markdown(specs, long_metrics, long_route_episodes, long_route=True)
+    (out / "comparison.md").write_text(table)
     with_curves = [(s, d) for s, d in zip(specs, run_dirs) if (d / "eval_curve.csv").exists()]
     if with_curves:
         report["training_curves"] = plot_training_curves(
             [d for _, d in with_curves],
-            labels=[s.algo for s, _ in with_curves],
+            labels=[s.arm for s, _ in with_curves],
             out=out / "training_curves.png",
             title=f"{specs[0].env}: evaluation during training",
         )
@@ -265,7 +298,14 @@ def build_parser() -> argparse.ArgumentParser:
         "scenarios and draw the comparison figures.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    parser.add_argument("--algos", nargs="+", default=["dsac", "dsach", "dsaclag"], help="algorithms (train names)")
+    parser.add_argument(
+        "--algos",
+        nargs="+",
+        default=["dsac", "dsach", "dsaclag"],
+        metavar="ALGO[:CONF]",
+        help="arms: an algorithm (train name), or ALGO:CONF for the algorithm with another config file "
+        "(a path or a bundled name; the arm is named after it: dsach:dsach_tuned)",
+    )
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1], help="training seeds")
     parser.add_argument("--timesteps", type=int, required=True, help="env steps per run")
     parser.add_argument("--env", default="multilane-v0", help="gymnasium env id")
@@ -281,6 +321,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--workers", type=int, default=None, help="parallel runs (default: number of CPUs)")
     parser.add_argument("--eval-envs", type=int, default=1, help="parallel processes for each final evaluation")
     parser.add_argument(
+        "--long-route-episodes",
+        type=int,
+        default=0,
+        help="also evaluate every final model on this many 12 km held-out routes (50: the paper's 600 km)",
+    )
+    parser.add_argument(
         "--ray-address",
         default=None,
         help="run each training as a Ray task on this cluster ('auto', 'ray://host:10001', or 'local' "
@@ -289,34 +335,58 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def parse_arms(items: Sequence[str], conf_dir: str | None = None) -> list[tuple[str, str, str | None]]:
+    """``--algos`` entries as (algorithm, arm label, config file): ``dsach`` -> ("dsach", "", conf_dir's
+    dsach.yml or None: the bundled one); ``dsach:dsach_tuned`` -> ("dsach", "dsach_tuned", its path)."""
+    from sb3_dsach.workflow.registry import ALGORITHMS
+    from sb3_dsach.workflow.training import resolve_conf_file
+
+    arms = []
+    for item in items:
+        algo, sep, conf = item.partition(":")
+        if algo not in ALGORITHMS:
+            raise SystemExit(f"unknown algorithm {algo!r} in --algos {item!r}; expected one of {sorted(ALGORITHMS)}")
+        if sep:
+            try:
+                path = resolve_conf_file(conf)
+            except ValueError as error:
+                raise SystemExit(f"--algos {item!r}: {error}") from None
+            arms.append((algo, Path(conf).stem, str(path)))
+        else:
+            arms.append((algo, "", os.path.join(conf_dir, f"{algo}.yml") if conf_dir else None))
+    names = [label or algo for algo, label, _ in arms]
+    if len(set(names)) != len(names):
+        raise SystemExit(f"--algos names an arm twice: {names}")
+    return arms
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     for name, value in (("--timesteps", args.timesteps), ("--episodes", args.episodes)):
         if value < 1:
             raise SystemExit(f"{name} must be >= 1, got {value}")
-    from sb3_dsach.workflow.registry import ALGORITHMS
-
-    unknown = [a for a in args.algos if a not in ALGORITHMS]
-    if unknown:
-        raise SystemExit(f"unknown algorithm(s) {unknown}; expected some of {sorted(ALGORITHMS)}")
+    if args.long_route_episodes < 0:
+        raise SystemExit(f"--long-route-episodes must be >= 0, got {args.long_route_episodes}")
+    arms = parse_arms(args.algos, args.conf_dir)
     specs = [
         RunSpec(
             algo=algo,
+            label=label,
             seed=seed,
             timesteps=args.timesteps,
             env=args.env,
             eval_freq=args.eval_freq,
             eval_episodes=args.eval_episodes,
             checkpoint_freq=args.checkpoint_freq,
-            conf_file=os.path.join(args.conf_dir, f"{algo}.yml") if args.conf_dir else None,
+            conf_file=conf_file,
             hyperparams=list(args.hyperparams),
         )
-        for seed in args.seeds  # seed-major: a grid cut short still has every algorithm's first seed
-        for algo in args.algos
+        for seed in args.seeds  # seed-major: a grid cut short still has every arm's first seed
+        for algo, label, conf_file in arms
     ]
     report = run_experiment(
         specs, args.out, episodes=args.episodes, workers=args.workers, ray_address=args.ray_address,
-        eval_envs=args.eval_envs,
+        eval_envs=args.eval_envs, long_route_episodes=args.long_route_episodes,
     )  # fmt: skip
     print((Path(args.out) / "comparison.md").read_text())
     for key in ("training_curves", "best_dsach"):
