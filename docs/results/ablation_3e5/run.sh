@@ -20,6 +20,9 @@ case "$arm" in
   dsac_tuned)                                             # DSAC with the tuned replay and targets
            algo=dsac; conf=sb3_dsach/zoo_configs/dsac.yml
            extra="replay_buffer_kwargs:dict() actor_importance_weights:True target_update_schedule:'critic'" ;;
+  dsac_tuned_tau0.02)                                     # DSAC, tuned replay and targets, tau 0.02
+           algo=dsac; conf=sb3_dsach/zoo_configs/dsac.yml
+           extra="replay_buffer_kwargs:dict() actor_importance_weights:True target_update_schedule:'critic' tau:0.02" ;;
   dsaclag_tuned)                                          # DSACLag (dual ascent, cost limit 25), tuned replay and targets
            algo=dsaclag; conf=sb3_dsach/zoo_configs/dsaclag.yml
            extra="replay_buffer_kwargs:dict() actor_importance_weights:True target_update_schedule:'critic'" ;;
