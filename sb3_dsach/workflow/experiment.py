@@ -183,9 +183,8 @@ def evaluate_runs(
         result = evaluate_policy_scenarios(
             model, n_episodes=episodes, env_id=spec.env, env_config=config, n_envs=n_envs, progress=False
         )
-        extra = {"run": spec.name, "arm": spec.arm, "algo": spec.algo, "seed": spec.seed, "long_route": long_route}
-        extra["env_config"] = config
-        write_results(result, eval_dir, extra=extra)
+        extra = {"run": spec.name, "arm": spec.arm, "algo": spec.algo, "seed": spec.seed}
+        write_results(result, eval_dir, extra={**extra, "long_route": long_route, "env_config": config})
         results[spec.name] = json.loads(metrics_file.read_text())
     return results
 
