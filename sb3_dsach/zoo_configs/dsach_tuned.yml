@@ -1,6 +1,6 @@
 # DSAC-H on multilane-v0, tuned (the learning issue): the paper's entry of dsach.yml with the
 # fixes of docs/algorithm.md switched on. Everything not listed under "changed" is the paper's.
-#   sb3-dsach train --algo dsach --env multilane-v0 --conf-file sb3_dsach/zoo_configs/dsach_tuned.yml
+#   sb3-dsach train --algo dsach --env multilane-v0 --conf-file dsach_tuned   (or this file's path)
 # Its measured result, against the paper's entry, DSAC and DSACLag: docs/results.md.
 
 multilane-v0:
