@@ -177,6 +177,11 @@ def test_tuned_entry_is_the_paper_entry_with_the_fixes_and_is_found_by_name():
     ]
     assert with_bundled_conf_file(["--conf-file=dsach_tuned"], "dsach") == [f"--conf-file={conf_file('dsach_tuned')}"]
     assert bundled_algorithms() == ["dsac", "dsach", "dsaclag", "sac"]
+    from sb3_dsach.zoo_configs import bundled_by_name
+
+    assert bundled_by_name("dsach_tuned") == conf_file("dsach_tuned")
+    for not_a_name in ("dsach_tuned.yml", "configs/dsach_tuned", "", "nope"):
+        assert bundled_by_name(not_a_name) is None
     with pytest.raises(ValueError, match="--conf-file 'dsach_tunned' is neither a file nor a bundled config"):
         resolve_conf_file("dsach_tunned")
     # the model it builds: the fixed replay, the budget, critic-step targets

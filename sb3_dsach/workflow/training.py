@@ -37,7 +37,7 @@ import gymnasium as gym
 import numpy as np
 
 from sb3_dsach.workflow.registry import ALGORITHMS, algorithm_class
-from sb3_dsach.zoo_configs import bundled_names, conf_file
+from sb3_dsach.zoo_configs import bundled_by_name, bundled_names, conf_file
 
 if TYPE_CHECKING:
     from stable_baselines3.common.callbacks import BaseCallback
@@ -58,7 +58,7 @@ def resolve_conf_file(value: str | os.PathLike) -> Path:
     path = Path(value)
     if path.is_file():
         return path
-    bundled = conf_file(str(value)) if path.suffix == "" and path.name == str(value) else None
+    bundled = bundled_by_name(value)
     if bundled is not None:
         return bundled
     raise ValueError(

@@ -65,7 +65,7 @@ from sb3_dsach.workflow.checkpoint import (
 from sb3_dsach.workflow.models import INFERENCE_LOAD_KWARGS
 from sb3_dsach.workflow.registry import OWN_ALGORITHMS, algorithm_class
 from sb3_dsach.workflow.zoo_hyperparams import HYPERPARAMS_CONVERTER, HYPERPARAMS_SAMPLER
-from sb3_dsach.zoo_configs import conf_file
+from sb3_dsach.zoo_configs import bundled_by_name, conf_file
 
 COMMANDS = ("train", "enjoy", "record_video")
 CHECKPOINT_DIRNAME = "checkpoints"
@@ -188,7 +188,7 @@ def with_bundled_conf_file(args: list[str], algo: str) -> list[str]:
             continue
         j = i if eq else i + 1
         value = value if eq else (args[j] if j < len(args) else "")
-        bundled = conf_file(value) if value and not os.path.exists(value) and os.sep not in value else None
+        bundled = bundled_by_name(value)
         if bundled is not None:
             args[j] = f"{flag}={bundled}" if eq else str(bundled)
             print(f"[zoo] hyper-parameters from the bundled {bundled}")

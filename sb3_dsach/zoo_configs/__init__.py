@@ -10,9 +10,10 @@ name. Both trainers use the bundled file when no ``--conf-file`` is given:
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
-__all__ = ["CONFIG_DIR", "bundled_algorithms", "bundled_names", "conf_file"]
+__all__ = ["CONFIG_DIR", "bundled_algorithms", "bundled_by_name", "bundled_names", "conf_file"]
 
 CONFIG_DIR = Path(__file__).resolve().parent
 
@@ -31,3 +32,12 @@ def conf_file(name: str) -> Path | None:
     """The bundled ``<name>.yml`` (an algorithm or a variant), or ``None`` when there is none."""
     path = CONFIG_DIR / f"{name}.yml"
     return path if path.is_file() else None
+
+
+def bundled_by_name(value: str | os.PathLike) -> Path | None:
+    """The bundled file a ``--conf-file`` value names: a bare name (``dsach_tuned``: no folder, no
+    suffix) that is not a file of its own; ``None`` for a path or an unknown name."""
+    text = os.fspath(value)
+    if not text or os.path.isfile(text) or Path(text).name != text or Path(text).suffix:
+        return None
+    return conf_file(text)

@@ -52,7 +52,6 @@ def main() -> None:
         m = json.loads((run / "val50" / "metrics.json").read_text())
         logs = last_logged(run / "progress.csv")
         critics = json.loads((run / "critic.json").read_text()) if (run / "critic.json").exists() else {}
-
         print(
             f"| {arm} | {seed} | {m['arrival_rate']:.2f} | {m['collision_rate']:.2f} | {m['timeout_rate']:.2f} "
             f"| {m['mean_speed']:.1f} | {m['mean_cost_per_step']:.3f} | {accuracy(critics, 'reward')} | {accuracy(critics, 'cost')} "
