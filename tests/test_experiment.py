@@ -52,6 +52,8 @@ def test_run_arguments_resume_and_unknown_algorithm():
         main(["--algos", "ppo", "--timesteps", "10"])
     with pytest.raises(SystemExit, match="--timesteps"):
         main(["--timesteps", "0"])
+    with pytest.raises(SystemExit, match="--long-route-episodes must be >= 0, got -1"):
+        main(["--timesteps", "10", "--long-route-episodes", "-1"])
 
 
 def test_arms_of_one_algorithm_with_two_configs():
