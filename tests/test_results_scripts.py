@@ -1,0 +1,62 @@
+"""The analysis scripts of docs/results/scripts: their maths on hand-made numbers and on a real model."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch as th
+
+from sb3_dsach import DSACH
+
+SCRIPTS = Path(__file__).resolve().parent.parent / "docs" / "results" / "scripts"
+
+
+def _load(name: str):
+    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_precrash_summary_reads_preferences_and_gradients():
+    pc = _load("precrash_critics")
+    grid = pc.GRID
+    # reward rises with a0 (prefers +1), cost rises with a0 (prefers -1); the policy holds a0 = 0
+    s = {
+        "a0": np.zeros(2),
+        "q_r": np.stack([grid, grid]),
+        "d_r": np.array([1.0, 1.0]),
+        "q_c": np.stack([0.1 * grid, 0.1 * grid]) + 1.0,
+        "d_c": np.array([0.1, -0.1]),
+    }
+    row = pc.summarise(s)
+    assert row["reward_prefers_a0_mean"] == 1.0 and row["reward_says_brake"] == 0.0
+    assert row["cost_prefers_a0_mean"] == -1.0
+    assert row["cost_says_brake"] == 0.5  # the second state's gradient points the other way
+    assert row["Qc_spread_mean"] == pytest.approx(0.2) and row["Qr_spread_mean"] == pytest.approx(2.0)
+
+
+def test_precrash_score_matches_the_critics():
+    pc = _load("precrash_critics")
+    model = DSACH("MlpPolicy", "multilane-v0", policy_kwargs={"net_arch": [16, 16]}, buffer_size=100, seed=0)
+    obs = np.random.default_rng(0).normal(size=(3, model.observation_space.shape[0])).astype(np.float32)
+    actions = np.array([[0.2, 0.1], [-0.4, 0.0], [0.9, -0.3]], dtype=np.float32)
+    s = pc.score(model, obs, actions)
+    assert s["q_r"].shape == (3, len(pc.GRID)) and s["q_c"].shape == (3, len(pc.GRID))
+    policy = model.policy
+    o = th.as_tensor(obs)
+    a = th.as_tensor(actions).clone()
+    a[:, 0] = float(pc.GRID[1])
+    with th.no_grad():
+        np.testing.assert_allclose(s["q_r"][:, 1], policy.reward_value(o, a).numpy(), rtol=1e-5)
+        np.testing.assert_allclose(s["q_c"][:, 1], policy.cost_value(o, a).numpy(), rtol=1e-5)
+        # the action gradient against a central difference
+        eps = 1e-3
+        up, down = th.as_tensor(actions).clone(), th.as_tensor(actions).clone()
+        up[:, 0] += eps
+        down[:, 0] -= eps
+        fd = (policy.cost_value(o, up) - policy.cost_value(o, down)).numpy() / (2 * eps)
+    np.testing.assert_allclose(s["d_c"], fd, rtol=0.05, atol=1e-4)
