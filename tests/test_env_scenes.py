@@ -240,6 +240,14 @@ def test_pure_reward_and_cost_functions():
     )
     assert ct["c_front"] == pytest.approx(5.0 * (1 - math.tanh(5.2 / 5.0)))
     assert ct["front_gap"] == pytest.approx(5.2)
+    # c_approach (off unless rho_at > 0): the vehicle the ego closes on fastest, by bumper gap / closing speed
+    closing = {**cw, "rho_at": 5.0, "t_at": 2.0}
+    args = (np.array([10.0, 30.0]), np.zeros(2), np.full(2, 4.8), np.full(2, 2.0), 4.8, 2.0, 10.0, 5.0, 5.0)
+    ct = cost_terms(*args, closing, v_along=np.array([9.5, 2.0]))  # TTCs 5.2 / 0.5 = 10.4 s, 25.2 / 8 = 3.15 s
+    assert ct["c_approach"] == pytest.approx(5.0 * (1 - math.tanh(3.15 / 2.0)))
+    assert cost_terms(*args, closing, v_along=np.array([12.0, 11.0]))["c_approach"] == 0.0  # nobody closed on
+    assert cost_terms(*args, cw)["c_approach"] == 0.0  # without speeds the term is off
+    assert cost_terms(*args, {**closing, "rho_at": 0.0}, v_along=np.array([9.5, 2.0]))["c_approach"] == 0.0
     # out of the lanes the boundary cost saturates
     ct = cost_terms(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), 4.8, 2.0, 10.0, -0.3, 11.0, cw)
     assert ct["c_b"] == 1.0 and ct["c_front"] == 0.0

@@ -38,7 +38,10 @@ def _assert_same_info(batched: dict, single: dict, where: str) -> None:
             assert abs(batched[group][key] - value) <= 1e-9, f"{where}: {group}[{key!r}]"
 
 
-@pytest.mark.parametrize("config", [SHORT, {**SHORT, "junctions": 2, "traffic_density_scale": 1.5, "first_junction_range": [20.0, 60.0], "junction_spacing": [60.0, 80.0]}])  # fmt: skip
+APPROACH = {**SHORT, "cost_weights": {"rho_at": 5.0}}  # the optional c_approach term on
+
+
+@pytest.mark.parametrize("config", [SHORT, {**SHORT, "junctions": 2, "traffic_density_scale": 1.5, "first_junction_range": [20.0, 60.0], "junction_spacing": [60.0, 80.0]}, APPROACH])  # fmt: skip
 def test_each_scene_matches_the_single_env_with_its_seed(config):
     n, seed, steps = 5, 321, 260
     venv = MultiLaneVecEnv(n, config=config)
@@ -49,6 +52,7 @@ def test_each_scene_matches_the_single_env_with_its_seed(config):
     np.testing.assert_array_equal(obs, ref)
     rng = np.random.default_rng(0)
     resets = 0
+    approach_steps = 0
     for t in range(steps):
         actions = _actions(rng, n)
         obs, rewards, dones, infos = venv.step(actions)
@@ -57,6 +61,7 @@ def test_each_scene_matches_the_single_env_with_its_seed(config):
             where = f"step {t} scene {i}"
             assert dones[i] == (terminated or truncated), where
             _assert_same_info(infos[i], info, where)
+            approach_steps += info["cost_terms"]["c_approach"] > 0.0
             assert abs(float(rewards[i]) - r) <= 1e-5, where
             if terminated or truncated:
                 resets += 1
@@ -65,6 +70,7 @@ def test_each_scene_matches_the_single_env_with_its_seed(config):
                 o, _ = env.reset()
             np.testing.assert_allclose(obs[i], o, atol=1e-6, rtol=0, err_msg=where)
     assert resets >= n * 3  # every scene went through auto-resets at different step phases
+    assert (approach_steps > 0) == (config is APPROACH)  # the term is off by default and bites when on
 
 
 def test_vec_env_api_attributes_methods_and_rendering():

@@ -259,6 +259,12 @@ def test_hyperparameter_handling_errors_and_schedules():
         prepare_hyperparams({"n_timesteps": 10, "normalize": True})
     with pytest.raises(ValueError, match="no n_timesteps"):
         prepare_hyperparams({"policy": "MlpPolicy"})
+    # env_kwargs from the command line is an rl-zoo3 expression string, as policy_kwargs
+    overrides = parse_overrides(["env_kwargs:dict(config=dict(cost_weights=dict(rho_at=5.0)))"])
+    setup = prepare_hyperparams({"n_timesteps": 10, **overrides})
+    assert setup.env_kwargs == {"config": {"cost_weights": {"rho_at": 5.0}}}
+    with pytest.raises(ValueError, match=r"env_kwargs must be a dict, got \[1\]"):
+        prepare_hyperparams({"n_timesteps": 10, "env_kwargs": [1]})
     with pytest.raises(ValueError, match="'exp_0.1' is not a number or lin_"):
         prepare_hyperparams({"n_timesteps": 10, "actor_learning_rate": "exp_0.1"})
     with pytest.raises(ValueError, match="no entry for 'CartPole-v1'"):

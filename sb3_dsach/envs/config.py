@@ -59,6 +59,8 @@ COST_WEIGHTS: dict[str, float] = {
     "rho_rt": 5.0,  # c_rear weight, as rho_ft (not in the paper, docs/environment.md)
     "t_rt": 2.0,  # [s] c_rear time-to-collision scale
     "d_rear": 50.0,  # [m] c_rear looks this far behind
+    "rho_at": 0.0,  # c_approach weight: closing on a vehicle ahead (not in the paper; 0: off, docs/environment.md)
+    "t_at": 2.0,  # [s] c_approach time-to-collision scale
     "v_eps": 1.0,
     "collision_penalty": 100.0,
     "out_of_area_penalty": 400.0,
@@ -338,7 +340,7 @@ def validate_config(config: dict[str, Any]) -> None:
                 raise ValueError(f"config[{key!r}][{name!r}] must be > 0, got {value!r}")
             if key != "observation_scales" and value < 0 and name != "r_live":
                 raise ValueError(f"config[{key!r}][{name!r}] must be >= 0, got {value!r}")
-    for name in ("dt_ft", "d_st", "d_ss", "d_b", "v_eps", "t_rt"):
+    for name in ("dt_ft", "d_st", "d_ss", "d_b", "v_eps", "t_rt", "t_at"):
         if config["cost_weights"][name] <= 0:
             raise ValueError(
                 f"config['cost_weights'][{name!r}] must be > 0, got {config['cost_weights'][name]!r}"

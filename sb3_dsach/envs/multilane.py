@@ -261,6 +261,7 @@ class MultiLaneEnv(AbstractEnv):
             + cterms["c_b"]
             + cterms["collision"]
             + cterms["out_of_area"]
+            + cterms["c_approach"]
         )
         y_ref = g.lane_centre(self.ref_lane)
         o_ref = reference_errors(y, phi, u, y_ref, self.v_ref, self._previews)

@@ -14,6 +14,7 @@ Cost (per step, >= 0): positions of the other vehicles in the ego frame, bumper 
     c_space = rho_fs (1 - tanh(x / d_st))                           same front area
             + rho_ss (1 - tanh(|y| / d_ss))                         A_side (below)
     c_rear  = rho_rt (1 - tanh(TTC / t_rt))                         nearest closing follower in the lane, within d_rear
+    c_approach = rho_at (1 - tanh(TTC_f / t_at))                    the front area's vehicle the ego closes on fastest
     c_b     = rho_b  (1 - tanh(g_b / d_b))
 
 - ``c_front`` measures the bumper gap (a time headway that still bites at low speed), the
@@ -23,6 +24,11 @@ Cost (per step, >= 0): positions of the other vehicles in the ego frame, bumper 
 - ``TTC`` = bumper gap / closing speed of a same-direction follower in the ego's lane.
   ``c_rear`` is not in the paper: it makes a standstill or a needless hard stop on a busy
   road cost what it risks.
+- ``TTC_f`` = bumper gap / closing speed (the ego's ``v_x`` minus the vehicle's speed along the
+  ego's heading) of the vehicles in the front area that the ego closes on; the smallest.
+  ``c_approach`` is not in the paper and is off by default (``rho_at`` = 0): ``c_front`` scores
+  the time headway only, so closing fast on a slower leader costs nothing until the gap is
+  under about one headway, later than a -1.5 m/s^2 brake can still stop the closing.
 - ``g_b = max(min(d_left, d_right) - W_ego / 2, 0)`` is the clearance between the ego's
   body and the nearer road edge (the centre line or the right edge): a centred ego in any
   lane pays ``c_b`` < 0.01 with ``d_b`` = 0.3 m (docs/environment.md, "Cost").
@@ -96,13 +102,14 @@ def cost_terms(
 
     ``side`` marks the vehicles that may belong to ``A_side`` (same direction, adjacent
     lane); None: every vehicle may. ``rear`` marks the same-direction vehicles in the
-    ego's lane behind it, whose speeds along the ego's heading are ``v_along``; None: no
-    ``c_rear``.
+    ego's lane behind it; ``v_along`` are the speeds of all vehicles along the ego's heading;
+    None: no ``c_rear`` and no ``c_approach``.
 
     Returns ``c_front``, ``c_space_front``, ``c_space_side``, ``c_space`` (their sum),
-    ``c_rear``, ``c_b`` and ``front_gap`` (smallest front bumper gap in the front area, inf if none).
+    ``c_rear``, ``c_approach``, ``c_b`` and ``front_gap`` (smallest front bumper gap in the front
+    area, inf if none).
     """
-    c_front = c_space_front = c_space_side = c_rear = 0.0
+    c_front = c_space_front = c_space_side = c_rear = c_approach = 0.0
     front_gap = math.inf
     if x_e.size:
         half_l = 0.5 * (ego_length + length)
@@ -114,6 +121,12 @@ def cost_terms(
             c_front = weights["rho_ft"] * (1.0 - math.tanh(front_gap / (v * weights["dt_ft"])))
             x_front = float(x_e[front].min())  # the paper's x_sur: centre distance
             c_space_front = weights["rho_fs"] * (1.0 - math.tanh(x_front / weights["d_st"]))
+            if v_along is not None and weights["rho_at"] > 0.0:
+                closing = v_x - v_along[front]
+                approaching = closing > 0.0
+                if _any(approaching):
+                    ttc_f = float((gap_x[front][approaching] / closing[approaching]).min())
+                    c_approach = weights["rho_at"] * (1.0 - math.tanh(ttc_f / weights["t_at"]))
         alongside = np.abs(x_e) < half_l + weights["d_side_window"]
         if side is not None:
             alongside &= side
@@ -136,6 +149,7 @@ def cost_terms(
         "c_space_side": c_space_side,
         "c_space": c_space_front + c_space_side,
         "c_rear": c_rear,
+        "c_approach": c_approach,
         "c_b": c_b,
         "front_gap": front_gap,
     }

@@ -55,6 +55,7 @@ _COST_KEYS = (
     "c_space_side",
     "c_space",
     "c_rear",
+    "c_approach",
     "c_b",
     "collision",
     "out_of_area",
@@ -345,12 +346,21 @@ class MultiLaneVecEnv(VecEnv):
         with np.errstate(divide="ignore", invalid="ignore"):
             ttc = segment_min(gap_x[approaching] / closing[approaching], scene[approaching], n)
             c_rear = np.where(np.isfinite(ttc), cw["rho_rt"] * (1.0 - np.tanh(ttc / cw["t_rt"])), 0.0)
+        c_approach = np.zeros(n)
+        if cw["rho_at"] > 0.0:
+            closing_f = u[scene] - vs * np.cos(h_rel)
+            ahead = front & (closing_f > 0.0)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ttc_f = segment_min(gap_x[ahead] / closing_f[ahead], scene[ahead], n)
+                c_approach = np.where(
+                    np.isfinite(ttc_f), cw["rho_at"] * (1.0 - np.tanh(ttc_f / cw["t_at"])), 0.0
+                )
         g_b = np.maximum(np.minimum(d_left, d_right) - 0.5 * ew, 0.0)
         c_b = cw["rho_b"] * (1.0 - np.tanh(g_b / cw["d_b"]))
         c_space = c_space_front + c_space_side
         collision = np.where(crashed, cw["collision_penalty"], 0.0)
         out_pen = np.where(out_of_area, cw["out_of_area_penalty"], 0.0)
-        cost = c_front + c_space + c_rear + c_b + collision + out_pen
+        cost = c_front + c_space + c_rear + c_b + collision + out_pen + c_approach
         # reward (rewards.reward_terms) and reference errors (observation.reference_errors)
         y_ref = -(self.ref_lane + 0.5) * self._lane_width  # RoadGeometry.lane_centre (ego direction)
         e_y = y - y_ref
@@ -392,7 +402,7 @@ class MultiLaneVecEnv(VecEnv):
         cost_rows = zip(
             *(
                 a.tolist()
-                for a in (c_front, c_space_front, c_space_side, c_space, c_rear, c_b, collision, out_pen)
+                for a in (c_front, c_space_front, c_space_side, c_space, c_rear, c_approach, c_b, collision, out_pen)
             )
         )
         reward_rows = zip(*(a.tolist() for a in (r_trac, r_act, r_comf, np.full(n, r_live), reward)))

@@ -171,7 +171,12 @@ def prepare_hyperparams(hyperparams: dict[str, Any], n_actions: int | None = Non
     if n_envs < 1:
         raise ValueError(f"n_envs must be >= 1, got {n_envs}")
     env_wrapper = make_wrapper(params.pop("env_wrapper", None))
-    env_kwargs = dict(params.pop("env_kwargs", None) or {})
+    env_kwargs = params.pop("env_kwargs", None) or {}
+    if isinstance(env_kwargs, str):  # --hyperparams env_kwargs:"dict(config=dict(...))", as rl-zoo3 takes it
+        env_kwargs = _eval_zoo_expression(env_kwargs, "env_kwargs")
+    if not isinstance(env_kwargs, dict):
+        raise ValueError(f"env_kwargs must be a dict, got {env_kwargs!r}")
+    env_kwargs = dict(env_kwargs)
     params.setdefault("policy", "MlpPolicy")
 
     for key in ("policy_kwargs", "replay_buffer_kwargs"):

@@ -15,6 +15,9 @@ case "$arm" in
            conf=sb3_dsach/zoo_configs/dsach_tuned.yml; extra="cost_budget:None normalize_cost:False" ;;
   tuned_budget_0.025)                                     # tuned, budget 0.025 c_max (c_max 400: 10 raw, a 10 % crash)
            conf=sb3_dsach/zoo_configs/dsach_tuned.yml; extra="cost_budget:0.025" ;;
+  tuned_approach)                                         # tuned, plus the optional c_approach cost (rho_at 5, t_at 2 s)
+           conf=sb3_dsach/zoo_configs/dsach_tuned.yml
+           extra="env_kwargs:dict(config=dict(cost_weights=dict(rho_at=5.0)))" ;;
   tuned_tau0.02)                                          # tuned, target rate tau 0.02 (paper 0.005): target lag 5e3 steps
            conf=sb3_dsach/zoo_configs/dsach_tuned.yml; extra="tau:0.02" ;;
   dsac_tuned)                                             # DSAC with the tuned replay and targets
