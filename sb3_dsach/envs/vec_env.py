@@ -348,7 +348,7 @@ class MultiLaneVecEnv(VecEnv):
             c_rear = np.where(np.isfinite(ttc), cw["rho_rt"] * (1.0 - np.tanh(ttc / cw["t_rt"])), 0.0)
         c_approach = np.zeros(n)
         if cw["rho_at"] > 0.0:
-            closing_f = u[scene] - vs * np.cos(h_rel)
+            closing_f = -closing  # the ego's speed minus the vehicle's along the ego's heading (exact negation)
             ahead = front & (closing_f > 0.0)
             with np.errstate(divide="ignore", invalid="ignore"):
                 ttc_f = segment_min(gap_x[ahead] / closing_f[ahead], scene[ahead], n)
