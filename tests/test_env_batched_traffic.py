@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import sb3_dsach  # noqa: F401  (registers multilane-v0)
-from sb3_dsach.envs.batched_traffic import BatchedTraffic
+from sb3_dsach.envs.batched_traffic import BACKENDS, BatchedTraffic
 
 
 def _record(cfg, seeds, n_steps):
@@ -51,12 +51,13 @@ def _assert_same_scene(mine, ref, ctx):
         ({"junctions": 2, "traffic_density_scale": 1.5, "route_length": 1000.0}, [10, 11, 12, 13, 14, 15]),
     ],
 )
-def test_batched_traffic_equals_single_scenes(cfg, seeds):
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_batched_traffic_equals_single_scenes(cfg, seeds, backend):
     n_steps = 600
     inits, egos, resets, radius = _record(cfg, seeds, n_steps)
     assert resets  # some scenes start a new episode mid-run (scenes at different step phases)
     ref = [copy.deepcopy(tr) for tr in inits]
-    bt = BatchedTraffic([copy.deepcopy(tr) for tr in inits])
+    bt = BatchedTraffic([copy.deepcopy(tr) for tr in inits], backend=backend)
     assert bt.n_scenes == len(seeds)
     seen_crossing = seen_obstacle = seen_hold = seen_activation = 0
     for t in range(n_steps):
@@ -99,7 +100,7 @@ def test_batched_traffic_exact_sort_path(monkeypatch):
     monkeypatch.setattr(BatchedTraffic, "exact_sort_only", True)
     inits, egos, resets, radius = _record({}, [7, 8, 9], 200)
     ref = [copy.deepcopy(tr) for tr in inits]
-    bt = BatchedTraffic([copy.deepcopy(tr) for tr in inits])
+    bt = BatchedTraffic([copy.deepcopy(tr) for tr in inits], backend="numpy")
     for t in range(200):
         e = egos[t]
         for k, tr in enumerate(ref):
@@ -111,3 +112,9 @@ def test_batched_traffic_exact_sort_path(monkeypatch):
             bt.replace(k, copy.deepcopy(tr))
     for k, tr in enumerate(ref):
         _assert_same_scene(bt.scene(k), tr, k)
+
+
+def test_unknown_backend_is_a_one_line_error():
+    inits, _, _, _ = _record({}, [0], 1)
+    with pytest.raises(ValueError, match="backend must be one of .*got 'cuda'"):
+        BatchedTraffic(inits, backend="cuda")

@@ -92,6 +92,7 @@ from sb3_dsach.envs.traffic import (
     idm_free,
     idm_interaction,
 )
+from sb3_dsach.envs.traffic_kernels import step_main_road
 
 _any = np.logical_or.reduce
 _NO_INT = np.zeros(0, dtype=np.int64)
@@ -117,6 +118,9 @@ _SHARED = (
 
 _ZERO = np.zeros(1, dtype=np.int64)
 
+#: the implementations of the per-vehicle loops (see ``BatchedTraffic``'s ``backend``)
+BACKENDS = ("numba", "numpy")
+
 
 def _group_firsts(groups: np.ndarray) -> np.ndarray:
     """Start positions of the runs of equal values of a sorted array."""
@@ -130,6 +134,9 @@ class BatchedTraffic:
 
     :param scenes: N freshly built and populated ``Traffic`` objects of the same config; this
         object takes ownership of their state (their rng, drawn vehicles, flows, junctions).
+    :param backend: ``"numba"`` (default): the per-vehicle loops compiled
+        (:mod:`sb3_dsach.envs.traffic_kernels`); ``"numpy"``: the vectorised reference. Both
+        give the same traffic bit for bit.
     """
 
     #: always take the slower exact path of the main-road sort (the complex key; tests)
@@ -137,10 +144,13 @@ class BatchedTraffic:
     #: steps whose main-road sort took the exact path (diagnostics)
     n_exact_sorts = 0
 
-    def __init__(self, scenes: Sequence[Traffic]) -> None:
+    def __init__(self, scenes: Sequence[Traffic], backend: str = "numba") -> None:
         scenes = list(scenes)
         if not scenes:
             raise ValueError("BatchedTraffic needs at least one scene")
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+        self.backend = backend
         t0 = scenes[0]
         for name in _SHARED:
             setattr(self, name, getattr(t0, name))
@@ -153,6 +163,7 @@ class BatchedTraffic:
         self._lane_dir_list = self.lane_dir.tolist()
         self.n_junctions = len(g0.junctions)
         self.n_scenes = n_sc = len(scenes)
+        self._scene_bounds = np.arange(n_sc + 1)
         self._io_acc = np.array([COMFORT_ACC_MAX, self.cross_acc])[:, None]
         L, J = self.n_lanes, self.n_junctions
         self._tr: list[Traffic] = [t0] * n_sc
@@ -378,7 +389,10 @@ class BatchedTraffic:
         if _any(self.crossing_enabled):
             self._step_crossing(x, phase, pool)
         if self.M.shape[1]:
-            self._step_main(pool)
+            if self.backend == "numba":
+                self._step_main_compiled(x, y, v_along, length, v_des, ego_in)
+            else:
+                self._step_main(pool)
         if _any(phase):
             self._stream(x, phase)
 
@@ -437,6 +451,35 @@ class BatchedTraffic:
         }
 
     # ------------------------------------------------------------------ main road
+    def _step_main_compiled(self, x, y, v_along, length, v_des, ego_in) -> None:
+        """``_step_main`` by :func:`~sb3_dsach.envs.traffic_kernels.step_main_road` (scene by scene)."""
+        obs_lane, obs_s = self._obs
+        if not self.M.flags.c_contiguous:  # (fancy-indexed columns can come out F-ordered): one kernel signature
+            self.M = np.ascontiguousarray(self.M)
+        step_main_road(
+            self.M,
+            self.m_lane,
+            self.m_sc.searchsorted(self._scene_bounds),
+            self.steps,
+            x,
+            y,
+            v_along,
+            length,
+            v_des,
+            ego_in,
+            obs_lane,
+            obs_s,
+            self.j_box,
+            self.lane_y,
+            self.lanes,
+            -1.0 / self.lane_width,
+            self.lane_width,
+            self.ego_half_width,
+            self.dt,
+            self.lat_speed,
+            1.0 / self.lat_tau,
+        )
+
     def _step_main(self, pool) -> None:
         m = self.M
         dt = self.dt

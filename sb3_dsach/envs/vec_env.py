@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-from sb3_dsach.envs.batched_traffic import BatchedTraffic
+from sb3_dsach.envs.batched_traffic import BACKENDS, BatchedTraffic
 from sb3_dsach.envs.dynamics import (
     AX_MAX,
     AX_MIN,
@@ -113,13 +113,20 @@ class MultiLaneVecEnv(VecEnv):
     :param n_envs: number of scenes N (>= 1)
     :param config: multilane-v0 config overrides, shared by all scenes (validated as the env does)
     :param render_mode: ``None``, ``"rgb_array"`` or ``"human"``: scene 0 is rendered
+    :param backend: ``"numba"`` (compiled per-vehicle loops, the default) or ``"numpy"`` (the
+        vectorised reference); the same trajectories bit for bit
     """
 
     metadata = MultiLaneEnv.metadata
 
-    def __init__(self, n_envs: int, config: dict | None = None, render_mode: str | None = None) -> None:
+    def __init__(
+        self, n_envs: int, config: dict | None = None, render_mode: str | None = None, backend: str = "numba"
+    ) -> None:
         if isinstance(n_envs, bool) or int(n_envs) != n_envs or n_envs < 1:
             raise ValueError(f"n_envs must be an integer >= 1, got {n_envs!r}")
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+        self.backend = backend
         n_envs = int(n_envs)
         if render_mode not in (None, "rgb_array", "human"):
             raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}")
@@ -144,7 +151,7 @@ class MultiLaneVecEnv(VecEnv):
         self._reset_seeds()
         self._reset_options()
         self._load_from_shells()
-        self.traffic = BatchedTraffic([shell.traffic for shell in self.shells])
+        self.traffic = BatchedTraffic([shell.traffic for shell in self.shells], backend=self.backend)
         return obs
 
     def _load_from_shells(self, indices: Iterable[int] | None = None) -> None:
@@ -492,6 +499,7 @@ def make_multilane_vec_env(
     render_mode: str | None = None,
     monitor_dir: str | None = None,
     monitor_override_existing: bool = True,
+    backend: str = "numba",
 ):
     """``MultiLaneVecEnv`` wrapped in SB3's ``VecMonitor`` (episode returns in ``info["episode"]``).
 
@@ -501,13 +509,14 @@ def make_multilane_vec_env(
     :param render_mode: render scene 0 (``"rgb_array"`` / ``"human"``)
     :param monitor_dir: folder of the episode log ``0.monitor.csv`` (None: no file)
     :param monitor_override_existing: False appends to an existing log (a resumed run)
+    :param backend: ``"numba"`` or ``"numpy"`` (see :class:`MultiLaneVecEnv`)
     """
     import os
 
     from stable_baselines3.common.monitor import ResultsWriter
     from stable_baselines3.common.vec_env import VecMonitor
 
-    env = MultiLaneVecEnv(n_envs, config=config, render_mode=render_mode)
+    env = MultiLaneVecEnv(n_envs, config=config, render_mode=render_mode, backend=backend)
     if seed is not None:
         env.seed(int(seed))
     monitor = VecMonitor(env)
