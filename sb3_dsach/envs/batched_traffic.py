@@ -92,7 +92,7 @@ from sb3_dsach.envs.traffic import (
     idm_free,
     idm_interaction,
 )
-from sb3_dsach.envs.traffic_kernels import step_main_road
+from sb3_dsach.envs.traffic_kernels import step_crossing_roads, step_main_road
 
 _any = np.logical_or.reduce
 _NO_INT = np.zeros(0, dtype=np.int64)
@@ -385,13 +385,19 @@ class BatchedTraffic:
         self.time += self.dt
         self.steps += 1
         phase = self.streaming & (self.steps % self.spawn_interval == 0)
-        pool = self._pool(x, y, v_along, length, v_des, ego_in)
-        if _any(self.crossing_enabled):
-            self._step_crossing(x, phase, pool)
-        if self.M.shape[1]:
-            if self.backend == "numba":
-                self._step_main_compiled(x, y, v_along, length, v_des, ego_in)
-            else:
+        if self.backend == "numba":
+            if not self.M.flags.c_contiguous:  # fancy-indexed columns can come out F-ordered
+                self.M = np.ascontiguousarray(self.M)
+            ego = (x, y, v_along, length, v_des, ego_in)
+            if _any(self.crossing_enabled):
+                self._step_crossing(x, phase, None, ego)
+            if self.M.shape[1]:
+                self._step_main_compiled(*ego)
+        else:
+            pool = self._pool(x, y, v_along, length, v_des, ego_in)
+            if _any(self.crossing_enabled):
+                self._step_crossing(x, phase, pool)
+            if self.M.shape[1]:
                 self._step_main(pool)
         if _any(phase):
             self._stream(x, phase)
@@ -454,8 +460,6 @@ class BatchedTraffic:
     def _step_main_compiled(self, x, y, v_along, length, v_des, ego_in) -> None:
         """``_step_main`` by :func:`~sb3_dsach.envs.traffic_kernels.step_main_road` (scene by scene)."""
         obs_lane, obs_s = self._obs
-        if not self.M.flags.c_contiguous:  # (fancy-indexed columns can come out F-ordered): one kernel signature
-            self.M = np.ascontiguousarray(self.M)
         step_main_road(
             self.M,
             self.m_lane,
@@ -656,7 +660,9 @@ class BatchedTraffic:
         self.m_lane[idx] = np.where(take_r, cand[k:], np.where(take_l, cand[:k], cur))
 
     # ------------------------------------------------------------------ crossing traffic
-    def _step_crossing(self, x, phase, pool) -> None:
+    def _step_crossing(self, x, phase, pool, ego=None) -> None:
+        """Crossing traffic of all scenes; ``pool`` (numpy backend) or ``ego`` = (x, y, v_along,
+        length, v_des, in_lanes) arrays (numba backend)."""
         L, J = self.n_lanes, self.n_junctions
         enabled = self.crossing_enabled
         upd = enabled & phase
@@ -678,7 +684,49 @@ class BatchedTraffic:
             self._sort_cross(dirty)
         c = self.C
         nc = c.shape[1]
-        if nc:
+        if nc and ego is not None:
+            if not c.flags.c_contiguous:
+                self.C = c = np.ascontiguousarray(c)
+            ex, ey, ev, elen, evdes, ein = ego
+            bounds = self._scene_bounds
+            self._obs = step_crossing_roads(
+                c,
+                self.c_j,
+                self.c_lane,
+                self.c_sc.searchsorted(bounds),
+                act,
+                self.steps,
+                self._crossings,
+                self.M,
+                self.m_lane,
+                self.m_sc.searchsorted(bounds),
+                ex,
+                ey,
+                ev,
+                elen,
+                evdes,
+                ein,
+                self.j_x,
+                self.j_sin,
+                self.j_abs_cos,
+                self.j_exit,
+                self.pair_lo,
+                self.pair_hi,
+                self.lane_lo,
+                self.lane_hi,
+                self.lane_y,
+                self.lanes,
+                -1.0 / self.lane_width,
+                self.lane_width,
+                self.ego_half_width,
+                self.dt,
+                self.gap_margin,
+                self.cross_acc,
+                self.main_acc,
+                self.obstacle_lookahead,
+            )
+            lid = (self.c_sc * J + self.c_j) * L + self.c_lane
+        elif nc:
             dt = self.dt
             csc, cj, cl = self.c_sc, self.c_j, self.c_lane
             lid = (csc * J + cj) * L + cl

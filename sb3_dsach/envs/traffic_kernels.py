@@ -11,7 +11,10 @@ per-call overhead (a batched step of 20 scenes is ~1,000 small numpy calls).
 Kernels:
 
 * :func:`step_main_road` -- ``Traffic._step_main`` (entries, stable sort by ``lane * K + s``,
-  leaders by binary search, IDM, lane-change aborts, MOBIL, ``advance_main``) of every scene.
+  leaders by binary search, IDM, lane-change aborts, MOBIL, ``advance_main``) of every scene;
+* :func:`step_crossing_roads` -- ``Traffic._step_crossing`` without its rng parts (junctions
+  entering the window, arrivals: Python, in ``BatchedTraffic``): leaders, gap acceptance and
+  holds against ``Traffic._stream_entries``, IDM, and ``Traffic._crossing_obstacles``.
 """
 
 from __future__ import annotations
@@ -21,13 +24,27 @@ import math
 import numpy as np
 from numba import njit
 
+from sb3_dsach.envs.dynamics import AX_MAX
 from sb3_dsach.envs.traffic import (
     _K,
     _SQRT_AB,
     ACC_MAX,
+    CBY,
+    CCOMMIT,
+    CDY,
+    CHOLD,
+    CLEN,
     COMFORT_ACC_MAX,
-    DISTANCE_WANTED,
+    COMMIT_DISTANCE,
+    CS,
+    CSTOP,
+    CV,
+    CVDES,
+    CWID,
     DIR,
+    DISTANCE_WANTED,
+    EGO_YIELD_BRAKING,
+    JUNCTION_DECISION_STEPS,
     LANE_CHANGE_DELAY,
     LANE_CHANGE_MAX_BRAKING_IMPOSED,
     LANE_CHANGE_MIN_ACC_GAIN,
@@ -35,11 +52,14 @@ from sb3_dsach.envs.traffic import (
     MOBIL_CHECK_STEPS,
     NO_LANE_CHANGE_DISTANCE,
     OFF,
+    STOP_ROOM,
+    STREAM_RANGE,
     TIME_WANTED,
     TIMER,
     VDES,
     VY,
     V,
+    YIELD_BRAKING,
     X,
     Y,
 )
@@ -281,3 +301,300 @@ def step_main_road(
             vy = min(max((y_target - M[Y, c]) * inv_lat_tau, -vy_max), vy_max)
             M[VY, c] = vy
             M[Y, c] += vy * dt
+
+
+
+@njit(cache=True, inline="always")
+def _travel_time(distance, v0, acc, v_max):
+    """``traffic.travel_time`` of one (distance, vehicle) pair."""
+    v0 = max(v0, 0.0)
+    v_top = max(v_max, v0)
+    d_acc = (v_top * v_top - v0 * v0) / (2.0 * acc)
+    t_acc = (math.sqrt(v0 * v0 + 2.0 * acc * min(distance, d_acc)) - v0) / acc
+    rest = max(distance - d_acc, 0.0)
+    t_cruise = rest / v_top if rest > 0.0 else 0.0
+    return t_acc + t_cruise
+
+
+@njit(cache=True, inline="always")
+def _lane_interval(C, c, l, j_sin, j_abs_cos, lane_y, lane_width):
+    """``Traffic._lane_intervals`` of crossing vehicle ``c`` and main lane ``l``: (lo, hi)."""
+    ext = 0.5 * C[CLEN, c] * j_sin + 0.5 * C[CWID, c] * j_abs_cos + 0.5 * lane_width
+    sigma = C[CDY, c]
+    rel = lane_y[l] - C[CBY, c]
+    a = (rel - ext) / sigma
+    b = (rel + ext) / sigma
+    return min(a, b), max(a, b)
+
+
+@njit(cache=True)
+def step_crossing_roads(
+    C,
+    c_j,
+    c_lane,
+    c_starts,
+    act,
+    steps,
+    crossings,
+    M,
+    m_lane,
+    m_starts,
+    ego_x,
+    ego_y,
+    ego_v,
+    ego_len,
+    ego_vdes,
+    ego_in,
+    j_x,
+    j_sin,
+    j_abs_cos,
+    j_exit,
+    pair_lo,
+    pair_hi,
+    lane_lo,
+    lane_hi,
+    lane_y,
+    n,
+    inv_lane_width,
+    lane_width,
+    ego_half_width,
+    dt,
+    gap_margin,
+    cross_acc,
+    main_acc,
+    obstacle_lookahead,
+):
+    """``Traffic._step_crossing`` between its junction update and its arrivals, for the scenes
+    ``act`` (``C`` in place; ``crossings`` counts the vehicles that clear the main road):
+    leaders, gap acceptance and holds (every ``JUNCTION_DECISION_STEPS``), IDM, and the
+    crossing obstacles of every scene, returned as (global lane ``scene * 2n + lane``, s).
+
+    ``C`` is in ``Traffic._sort_cross``'s order within every scene (column range
+    ``c_starts[k]:c_starts[k + 1]``); ``M`` (scene ranges ``m_starts``) is the main road
+    before its step.
+    """
+    n_sc = c_starts.size - 1
+    L = 2 * n
+    n_j = j_x.shape[1]
+    cap_m = 0
+    cap_c = 1
+    n_obs_cap = 0
+    for k in range(n_sc):
+        cap_m = max(cap_m, m_starts[k + 1] - m_starts[k])
+        cap_c = max(cap_c, c_starts[k + 1] - c_starts[k])
+        n_obs_cap += (c_starts[k + 1] - c_starts[k]) * L + n_j * L
+    cap_e = 2 * cap_m + L
+    # the stream entries of one junction (Traffic._stream_entries)
+    e_lane = np.empty(cap_e, np.int64)
+    e_x = np.empty(cap_e)
+    e_len = np.empty(cap_e)
+    e_v = np.empty(cap_e)
+    e_vmax = np.empty(cap_e)
+    e_dir = np.empty(cap_e)
+    e_brake = np.empty(cap_e)
+    e_acc = np.empty(cap_e)
+    inter = np.empty(cap_c)
+    near = np.empty(cap_c, np.bool_)
+    on_road = np.empty(cap_c, np.bool_)
+    not_cleared = np.empty(cap_c, np.bool_)
+    t_in = np.empty(L)
+    t_out = np.empty(L)
+    s_lo = np.empty(L)
+    s_hi = np.empty(L)
+    band = np.empty(L, np.bool_)
+    obs_lane = np.empty(n_obs_cap, np.int64)
+    obs_s = np.empty(n_obs_cap)
+    n_obs = 0
+    for k in range(n_sc):
+        if not act[k]:
+            continue
+        a = c_starts[k]
+        nc = c_starts[k + 1] - a
+        if nc == 0:
+            continue
+        # ---- leaders (the next vehicle of the same crossing lane), candidates
+        for i in range(nc):
+            c = a + i
+            lead_ok = i + 1 < nc and c_j[c + 1] == c_j[c] and c_lane[c + 1] == c_lane[c]
+            ld = c + 1 if i + 1 < nc else c
+            length = C[CLEN, c]
+            s = C[CS, c]
+            if lead_ok:
+                inter[i] = _idm_interaction(C[CV, c], C[CS, ld] - s, C[CV, ld], 0.5 * (C[CLEN, ld] + length))
+            else:
+                inter[i] = 0.0
+            uncommitted = C[CCOMMIT, c] == 0.0
+            nr = uncommitted and s + 0.5 * length >= C[CSTOP, c] - COMMIT_DISTANCE
+            near[i] = nr and (not lead_ok or C[CCOMMIT, ld] != 0.0)
+            nclr = s - 0.5 * length < j_exit[k, c_j[c], c_lane[c]]
+            not_cleared[i] = nclr
+            on_road[i] = not uncommitted and nclr
+        # ---- decisions, junction by junction (their vehicles are independent)
+        if steps[k] % JUNCTION_DECISION_STEPS == 0:
+            ma = m_starts[k]
+            nv = m_starts[k + 1] - ma
+            for j in range(n_j):
+                needed = False
+                for i in range(nc):
+                    if (near[i] or on_road[i]) and c_j[a + i] == j:
+                        needed = True
+                        break
+                if not needed:
+                    continue
+                lo = j_x[k, j] - STREAM_RANGE
+                hi = j_x[k, j] + STREAM_RANGE
+                ne = 0
+                for copy in range(2):  # the vehicles in their present lane, then the copies of lane-changing ones
+                    for i in range(nv):
+                        c = ma + i
+                        xv = M[X, c]
+                        if not (xv > lo and xv < hi):
+                            continue
+                        d = M[DIR, c]
+                        ln = int(math.floor(M[Y, c] * d * inv_lane_width))
+                        ln = min(max(ln, 0), n - 1)
+                        if d < 0.0:
+                            ln += n
+                        if copy == 1:
+                            if ln == m_lane[c]:
+                                continue
+                            ln = m_lane[c]
+                        e_lane[ne] = ln
+                        e_x[ne] = xv
+                        e_len[ne] = M[LEN, c]
+                        e_v[ne] = M[V, c]
+                        e_vmax[ne] = max(M[VDES, c], M[V, c])
+                        e_dir[ne] = d
+                        e_brake[ne] = YIELD_BRAKING
+                        e_acc[ne] = COMFORT_ACC_MAX
+                        ne += 1
+                ex = ego_x[k]
+                if ego_in[k] and ex > lo and ex < hi:
+                    ey = ego_y[k]
+                    k_lo = max(int(math.floor(-(ey + ego_half_width) / lane_width)), 0)
+                    k_hi = min(int(math.floor(-(ey - ego_half_width) / lane_width)), n - 1)
+                    for ln in range(k_lo, k_hi + 1):
+                        e_lane[ne] = ln
+                        e_x[ne] = ex
+                        e_len[ne] = ego_len[k]
+                        e_v[ne] = max(ego_v[k], 0.0)
+                        e_vmax[ne] = max(ego_v[k], ego_vdes[k])
+                        e_dir[ne] = 1.0
+                        e_brake[ne] = EGO_YIELD_BRAKING
+                        e_acc[ne] = AX_MAX
+                        ne += 1
+                for i in range(nc):
+                    c = a + i
+                    if not ((near[i] or on_road[i]) and c_j[c] == j):
+                        continue
+                    if ne == 0:  # no stream near the junction
+                        if near[i]:
+                            C[CCOMMIT, c] = 1.0
+                        C[CHOLD, c] = np.inf
+                        continue
+                    # Traffic._conflict_times of this vehicle against every entry
+                    s = C[CS, c]
+                    v = C[CV, c]
+                    v_des = C[CVDES, c]
+                    lc = c_lane[c]
+                    for l in range(L):
+                        lo_l, hi_l = _lane_interval(C, c, l, j_sin[k, j], j_abs_cos[k, j], lane_y, lane_width)
+                        s_lo[l] = lo_l
+                        s_hi[l] = hi_l
+                        t_in[l] = _travel_time(max(lo_l - s, 0.0), v, COMFORT_ACC_MAX, v_des)
+                        t_out[l] = _travel_time(max(hi_l - s, 0.0), v, cross_acc, v_des)
+                    held = math.isfinite(C[CHOLD, c])
+                    mm = gap_margin if held else 0.5 * gap_margin
+                    accepts = True
+                    hold = np.inf
+                    for e in range(ne):
+                        el = e_lane[e]
+                        d_out = s_hi[el] - s
+                        p_lo = pair_lo[k, j, lc, el]
+                        p_hi = pair_hi[k, j, lc, el]
+                        half = 0.5 * e_len[e]
+                        if e_dir[e] > 0.0:
+                            a_in = p_lo - (e_x[e] + half)
+                            a_out = p_hi - (e_x[e] - half)
+                        else:
+                            a_in = (e_x[e] - half) - p_hi
+                            a_out = (e_x[e] + half) - p_lo
+                        ev = e_v[e]
+                        ratio = ev / max(e_vmax[e], 0.01)
+                        ratio *= ratio
+                        acc = max(e_acc[e] * (1.0 - ratio * ratio), min(main_acc, e_acc[e]))
+                        t_arr = _travel_time(max(a_in, 0.0), ev, acc, e_vmax[e])
+                        t_clear = max(a_out, 0.0) / max(ev, 0.5) if ev > 0.5 else np.inf
+                        relevant = d_out > 0.0 and a_out > 0.0
+                        if near[i]:  # Traffic._accepts_gap
+                            ok = t_arr >= t_out[el] + gap_margin or t_clear <= t_in[el] - gap_margin or not relevant
+                            accepts = accepts and ok
+                        else:  # Traffic._update_holds
+                            can_stop = a_in > ev * ev / (2.0 * e_brake[e]) + STOP_ROOM
+                            if (
+                                relevant
+                                and s_lo[el] > s - 0.5
+                                and t_arr < t_out[el] + mm
+                                and t_clear > t_in[el] - mm
+                                and not can_stop
+                            ):
+                                hold = min(hold, s_lo[el])
+                    if near[i]:
+                        if accepts:
+                            C[CCOMMIT, c] = 1.0
+                    elif held and math.isfinite(hold):
+                        C[CHOLD, c] = min(C[CHOLD, c], hold)
+                    else:
+                        C[CHOLD, c] = hold
+        # ---- stop lines, holds, IDM
+        for i in range(nc):
+            c = a + i
+            v = C[CV, c]
+            s = C[CS, c]
+            length = C[CLEN, c]
+            it = inter[i]
+            if C[CCOMMIT, c] == 0.0:  # the stop line is a standing leader
+                it = max(it, _idm_interaction(v, C[CSTOP, c] + DISTANCE_WANTED - s, 0.0, 0.5 * length))
+            elif math.isfinite(C[CHOLD, c]):  # a committed vehicle waits before a lane it cannot enter safely
+                d_hold = C[CHOLD, c] - s + DISTANCE_WANTED + 0.5 * length
+                it = max(it, _idm_interaction(v, d_hold, 0.0, 0.5 * length))
+            inter[i] = it
+        for i in range(nc):
+            c = a + i
+            length = C[CLEN, c]
+            ac = _idm_free(C[CV, c], C[CVDES, c]) - inter[i]
+            ac = min(max(ac, -ACC_MAX), ACC_MAX)
+            v_new = max(C[CV, c] + ac * dt, 0.0)
+            C[CV, c] = v_new
+            C[CS, c] += v_new * dt
+            if not_cleared[i] and C[CS, c] - 0.5 * length >= j_exit[k, c_j[c], c_lane[c]]:
+                crossings[k] += 1
+            if C[CS, c] + 0.5 * length > C[CSTOP, c] + 1.0:  # overran the line
+                C[CCOMMIT, c] = 1.0
+        # ---- Traffic._crossing_obstacles: the lane bands busy vehicles are (about to be) in,
+        # and each one's own crossing lane's conflict area in them
+        for j in range(n_j):
+            for l in range(L):
+                band[l] = False
+            for i in range(nc):
+                c = a + i
+                if c_j[c] != j or not (C[CCOMMIT, c] > 0.0):
+                    continue
+                s = C[CS, c]
+                if not (s - 0.5 * C[CLEN, c] < j_exit[k, j, c_lane[c]]):
+                    continue
+                reach = min(s + C[CV, c] * obstacle_lookahead + 1.0, C[CHOLD, c])
+                lc = c_lane[c]
+                for l in range(L):
+                    lo_l, hi_l = _lane_interval(C, c, l, j_sin[k, j], j_abs_cos[k, j], lane_y, lane_width)
+                    if reach > lo_l and s < hi_l:
+                        band[l] = True
+                        obs_lane[n_obs] = k * L + l
+                        obs_s[n_obs] = pair_lo[k, j, lc, l] if l < n else -pair_hi[k, j, lc, l]
+                        n_obs += 1
+            for l in range(L):
+                if band[l]:
+                    obs_lane[n_obs] = k * L + l
+                    obs_s[n_obs] = lane_lo[k, j, l] if l < n else -lane_hi[k, j, l]
+                    n_obs += 1
+    return obs_lane[:n_obs].copy(), obs_s[:n_obs].copy()
