@@ -42,9 +42,10 @@ APPROACH = {**SHORT, "cost_weights": {"rho_at": 5.0}}  # the optional c_approach
 
 
 @pytest.mark.parametrize("config", [SHORT, {**SHORT, "junctions": 2, "traffic_density_scale": 1.5, "first_junction_range": [20.0, 60.0], "junction_spacing": [60.0, 80.0]}, APPROACH])  # fmt: skip
-def test_each_scene_matches_the_single_env_with_its_seed(config):
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_each_scene_matches_the_single_env_with_its_seed(config, backend):
     n, seed, steps = 5, 321, 260
-    venv = MultiLaneVecEnv(n, config=config)
+    venv = MultiLaneVecEnv(n, config=config, backend=backend)
     venv.seed(seed)
     obs = venv.reset()
     singles = [gym.make("multilane-v0", config=config) for _ in range(n)]

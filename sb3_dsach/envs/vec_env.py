@@ -43,6 +43,7 @@ from sb3_dsach.envs.dynamics import (
 )
 from sb3_dsach.envs.multilane import MultiLaneEnv
 from sb3_dsach.envs.observation import N_SURROUNDING, OBS_SIZE, SUR_FEATURES, slot_priority
+from sb3_dsach.envs.observation_kernels import scene_features
 from sb3_dsach.envs.rewards import rectangles_overlap
 
 _TWO_PI = 2.0 * math.pi
@@ -281,12 +282,11 @@ class MultiLaneVecEnv(VecEnv):
         k = np.floor(-y / self._lane_width).astype(np.int64)
         return np.clip(k, 0, self._lanes - 1)
 
-    def _evaluate(self, d_a_x: np.ndarray, d_delta: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[dict]]:
-        """Observations, rewards and infos of all scenes (``MultiLaneEnv._evaluate`` as arrays)."""
+    def _scene_features_numpy(self, near, x, y, phi, u, ego_lane):
+        """:func:`~sb3_dsach.envs.observation_kernels.scene_features` with numpy arrays (the reference)."""
         n = self.num_envs
         cw = self._cw
-        x, y, phi, u, v, w = self.state
-        scene, xs, ys, hs, vs, ls, ws, direction, pending = self.traffic.vehicles_near(x, self._radius)
+        scene, xs, ys, hs, vs, ls, ws, direction, pending = near
         # ego frame (to_ego_frame)
         c, s = np.cos(phi)[scene], np.sin(phi)[scene]
         dx, dy = xs - x[scene], ys - y[scene]
@@ -297,16 +297,12 @@ class MultiLaneVecEnv(VecEnv):
         el, ew = self._ego_length, self._ego_width
         reach = 0.5 * math.hypot(el, ew) + 0.5 * np.hypot(ls, ws)
         d2 = x_e * x_e + y_e * y_e
-        near = d2 < reach * reach
+        close = d2 < reach * reach
         crashed = np.zeros(n, dtype=bool)
-        if near.any():
-            hit = rectangles_overlap(x_e[near], y_e[near], h_rel[near], ls[near], ws[near], el, ew)
-            crashed[scene[near][hit]] = True
-        d_left, d_right = -y, y + self._half_width
-        out_of_area = (d_left < 0.0) | (d_right < 0.0)
-        arrived = ~crashed & ~out_of_area & (x >= self._x_end)
+        if close.any():
+            hit = rectangles_overlap(x_e[close], y_e[close], h_rel[close], ls[close], ws[close], el, ew)
+            crashed[scene[close][hit]] = True
         # lanes relative to the ego's
-        ego_lane = self._ego_lane(y)
         in_lanes = (ys >= -self._half_width) & (ys <= 0.0)
         lane_offset = np.where(in_lanes, np.floor(-ys / self._lane_width) - ego_lane[scene], 99.0)
         same_direction = direction > 0.0
@@ -326,12 +322,48 @@ class MultiLaneVecEnv(VecEnv):
             h = h_rel[idx]
             rows = np.stack([x_e[idx], y_e[idx], np.cos(h), np.sin(h), vs[idx], ls[idx], ws[idx], np.ones(idx.size)], 1)
             o_sur.reshape(-1, SUR_FEATURES)[sc * N_SURROUNDING + rank] = rows
-        # costs (rewards.cost_terms)
+        # the cost terms' nearest-vehicle statistics (rewards.cost_terms)
         half_l = 0.5 * (el + ls)
         gap_x = np.maximum(np.abs(x_e) - half_l, 0.0)
         front = (x_e >= 0.0) & (x_e <= d_front) & (np.abs(y_e) <= cw["d_side"])
         front_gap = segment_min(gap_x[front], scene[front], n)
         x_front = segment_min(x_e[front], scene[front], n)
+        side = same_direction & (np.abs(lane_offset) == 1)
+        alongside = (np.abs(x_e) < half_l + cw["d_side_window"]) & side
+        y_min = segment_min(np.abs(y_e[alongside]), scene[alongside], n)
+        rear = same_direction & (lane_offset == 0)
+        behind = rear & (x_e < 0.0) & (x_e >= -cw["d_rear"])
+        closing = vs * np.cos(h_rel) - u[scene]
+        approaching = behind & (closing > 0.0)
+        closing_f = -closing  # the ego's speed minus the vehicle's along the ego's heading (exact negation)
+        ahead = front & (closing_f > 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ttc = segment_min(gap_x[approaching] / closing[approaching], scene[approaching], n)
+            ttc_f = segment_min(gap_x[ahead] / closing_f[ahead], scene[ahead], n)
+        return crashed, o_sur, front_gap, x_front, y_min, ttc, ttc_f
+
+    def _evaluate(self, d_a_x: np.ndarray, d_delta: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[dict]]:
+        """Observations, rewards and infos of all scenes (``MultiLaneEnv._evaluate`` as arrays)."""
+        n = self.num_envs
+        cw = self._cw
+        x, y, phi, u, v, w = self.state
+        el, ew = self._ego_length, self._ego_width
+        near = self.traffic.vehicles_near(x, self._radius)
+        ego_lane = self._ego_lane(y)
+        if self.backend == "numba":
+            crashed, o_sur, front_gap, x_front, y_min, ttc, ttc_f = scene_features(
+                *near, x, y, phi, np.cos(phi), np.sin(phi), u, ego_lane, el, ew, self._half_width,
+                self._lane_width, self._perception, self._obs_behind, cw["d_front"], cw["d_side"],
+                cw["d_side_window"], cw["d_rear"],
+            )  # fmt: skip
+        else:
+            crashed, o_sur, front_gap, x_front, y_min, ttc, ttc_f = self._scene_features_numpy(
+                near, x, y, phi, u, ego_lane
+            )
+        d_left, d_right = -y, y + self._half_width
+        out_of_area = (d_left < 0.0) | (d_right < 0.0)
+        arrived = ~crashed & ~out_of_area & (x >= self._x_end)
+        # costs (rewards.cost_terms)
         has_front = np.isfinite(front_gap)
         v_safe = np.maximum(u, cw["v_eps"])
         with np.errstate(invalid="ignore"):
@@ -339,26 +371,13 @@ class MultiLaneVecEnv(VecEnv):
                 has_front, cw["rho_ft"] * (1.0 - np.tanh(front_gap / (v_safe * cw["dt_ft"]))), 0.0
             )
             c_space_front = np.where(has_front, cw["rho_fs"] * (1.0 - np.tanh(x_front / cw["d_st"])), 0.0)
-        side = same_direction & (np.abs(lane_offset) == 1)
-        alongside = (np.abs(x_e) < half_l + cw["d_side_window"]) & side
-        y_min = segment_min(np.abs(y_e[alongside]), scene[alongside], n)
-        with np.errstate(invalid="ignore"):
             c_space_side = np.where(
                 np.isfinite(y_min), cw["rho_ss"] * (1.0 - np.tanh(y_min / cw["d_ss"])), 0.0
             )
-        rear = same_direction & (lane_offset == 0)
-        behind = rear & (x_e < 0.0) & (x_e >= -cw["d_rear"])
-        closing = vs * np.cos(h_rel) - u[scene]
-        approaching = behind & (closing > 0.0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ttc = segment_min(gap_x[approaching] / closing[approaching], scene[approaching], n)
             c_rear = np.where(np.isfinite(ttc), cw["rho_rt"] * (1.0 - np.tanh(ttc / cw["t_rt"])), 0.0)
         c_approach = np.zeros(n)
         if cw["rho_at"] > 0.0:
-            closing_f = -closing  # the ego's speed minus the vehicle's along the ego's heading (exact negation)
-            ahead = front & (closing_f > 0.0)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                ttc_f = segment_min(gap_x[ahead] / closing_f[ahead], scene[ahead], n)
+            with np.errstate(invalid="ignore"):
                 c_approach = np.where(
                     np.isfinite(ttc_f), cw["rho_at"] * (1.0 - np.tanh(ttc_f / cw["t_at"])), 0.0
                 )
