@@ -92,7 +92,7 @@ from sb3_dsach.envs.traffic import (
     idm_free,
     idm_interaction,
 )
-from sb3_dsach.envs.traffic_kernels import step_crossing_roads, step_main_road
+from sb3_dsach.envs.traffic_kernels import step_crossing_roads, step_main_road, stream_window
 
 _any = np.logical_or.reduce
 _NO_INT = np.zeros(0, dtype=np.int64)
@@ -1074,6 +1074,23 @@ class BatchedTraffic:
     def _stream(self, x: np.ndarray, phase: np.ndarray) -> None:
         L, n_sc = self.n_lanes, self.n_scenes
         lo, hi = x - self.behind, x + self.ahead
+        if self.backend == "numba":
+            out, has, x_min, v_min, x_max, v_max = stream_window(
+                self.M, self.m_lane, self.m_sc.searchsorted(self._scene_bounds), phase, x, self.ego_y,
+                self.ego_v, self.ego_in, self.behind, self.ahead, self.lanes, -1.0 / self.lane_width,
+                self.lane_width,
+            )  # fmt: skip
+            if _any(out):
+                keep = ~out
+                self.M = self.M[:, keep]
+                self.m_lane = self.m_lane[keep]
+                self.m_sc = self.m_sc[keep]
+            has, x_min, x_max = has.reshape(n_sc, L), x_min.reshape(n_sc, L), x_max.reshape(n_sc, L)
+            v_min, v_max = v_min.reshape(n_sc, L), v_max.reshape(n_sc, L)
+            need = self._spawn_need(phase, lo, hi, has, x_min, x_max)
+            if _any(need.ravel()):
+                self._spawn(need, lo, hi, has, x_min, v_min, x_max, v_max)
+            return
         m = self.M
         sc = self.m_sc
         if m.shape[1]:
@@ -1109,11 +1126,7 @@ class BatchedTraffic:
         np.maximum.at(x_max, gi, xs)
         has = (np.bincount(gi, minlength=n_g) > 0).reshape(n_sc, L)
         x_min, x_max = x_min.reshape(n_sc, L), x_max.reshape(n_sc, L)
-        ok = self.pend_ok
-        need = ~has | ~ok[:, :, 0] | ~ok[:, :, 1]
-        need |= x_min - self.pend_sp[:, :, 0] >= lo[:, None]
-        need |= x_max + self.pend_sp[:, :, 1] <= hi[:, None]
-        need &= phase[:, None] & (self.flow > 0)
+        need = self._spawn_need(phase, lo, hi, has, x_min, x_max)
         if not _any(need.ravel()):
             return
         # the lanes that spawn or draw, in Traffic._stream's order (per scene; scenes are independent)
@@ -1132,6 +1145,21 @@ class BatchedTraffic:
             f = first[g_at]
             vout[g_at] = np.where(f == nm, ego_v_of[g_at // L], v_all[np.minimum(f, nm)])
         v_min, v_max = v_min.reshape(n_sc, L), v_max.reshape(n_sc, L)
+        self._spawn(need, lo, hi, has, x_min, v_min, x_max, v_max)
+
+    def _spawn_need(self, phase, lo, hi, has, x_min, x_max) -> np.ndarray:
+        """(scene, lane) groups of ``Traffic._stream`` that spawn or draw: empty, no pending vehicle
+        at an edge, or a gap to an edge at least the pending vehicle's spacing."""
+        ok = self.pend_ok
+        need = ~has | ~ok[:, :, 0] | ~ok[:, :, 1]
+        need |= x_min - self.pend_sp[:, :, 0] >= lo[:, None]
+        need |= x_max + self.pend_sp[:, :, 1] <= hi[:, None]
+        need &= phase[:, None] & (self.flow > 0)
+        return need
+
+    def _spawn(self, need, lo, hi, has, x_min, v_min, x_max, v_max) -> None:
+        """The lanes ``need`` spawn or draw (Python, each scene's rng in ``Traffic._stream``'s order)."""
+        n_sc = self.n_scenes
         rows: list[tuple] = []
         row_lane: list[int] = []
         row_sc: list[int] = []

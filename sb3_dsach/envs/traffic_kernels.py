@@ -598,3 +598,61 @@ def step_crossing_roads(
                     obs_s[n_obs] = lane_lo[k, j, l] if l < n else -lane_hi[k, j, l]
                     n_obs += 1
     return obs_lane[:n_obs].copy(), obs_s[:n_obs].copy()
+
+
+@njit(cache=True, inline="always")
+def _window_stat(g, xv, vv, has, x_min, v_min, x_max, v_max):
+    """One entry of a (scene, lane) group: the smallest / largest x, the speed at the first of each."""
+    if not has[g]:
+        has[g] = True
+        x_min[g] = x_max[g] = xv
+        v_min[g] = v_max[g] = vv
+        return
+    if xv < x_min[g]:
+        x_min[g] = xv
+        v_min[g] = vv
+    if xv > x_max[g]:
+        x_max[g] = xv
+        v_max[g] = vv
+
+
+@njit(cache=True)
+def stream_window(M, m_lane, starts, phase, ego_x, ego_y, ego_v, ego_in, behind, ahead, n, inv_lane_width, lane_width):
+    """The bookkeeping of ``Traffic._stream`` for the scenes ``phase``, before any rng call.
+
+    Returns ``(out, has, x_min, v_min, x_max, v_max)``: the vehicles that left the window
+    (to remove), and per (scene, lane) group (flattened ``scene * 2n + lane``) whether it has
+    an entry (a vehicle in its target or present lane, the ego in its lane), the smallest and
+    largest x and the speed of the first entry (vehicles in storage order, then the ego) at each.
+    """
+    n_sc = starts.size - 1
+    L = 2 * n
+    out = np.zeros(M.shape[1], np.bool_)
+    has = np.zeros(n_sc * L, np.bool_)
+    x_min = np.full(n_sc * L, np.inf)
+    x_max = np.full(n_sc * L, -np.inf)
+    v_min = np.zeros(n_sc * L)
+    v_max = np.zeros(n_sc * L)
+    for k in range(n_sc):
+        if not phase[k]:
+            continue
+        lo = ego_x[k] - behind
+        hi = ego_x[k] + ahead
+        for c in range(starts[k], starts[k + 1]):
+            xv = M[X, c]
+            if xv < lo or xv > hi:
+                out[c] = True
+                continue
+            d = M[DIR, c]
+            ln = int(math.floor(M[Y, c] * d * inv_lane_width))
+            ln = min(max(ln, 0), n - 1)
+            if d < 0.0:
+                ln += n
+            lt = m_lane[c]
+            _window_stat(k * L + lt, xv, M[V, c], has, x_min, v_min, x_max, v_max)
+            if ln != lt:
+                _window_stat(k * L + ln, xv, M[V, c], has, x_min, v_min, x_max, v_max)
+        if ego_in[k]:
+            ln = min(max(int(math.floor(-ego_y[k] / lane_width)), 0), n - 1)
+            _window_stat(k * L + ln, ego_x[k], ego_v[k], has, x_min, v_min, x_max, v_max)
+    return out, has, x_min, v_min, x_max, v_max
