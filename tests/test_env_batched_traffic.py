@@ -70,6 +70,12 @@ def test_batched_traffic_equals_single_scenes(cfg, seeds, backend):
         bt.step(e[:, 0], e[:, 1], e[:, 2], e[:, 3], e[:, 4], e[:, 5])
         scene, *arrays = bt.vehicles_near(e[:, 0], radius)
         assert scene.dtype == np.int64 and np.all(np.diff(scene) >= 0)
+        if t % 10 == 0:  # the compiled query: the same vehicles, headings and speeds to the last bit or so
+            scene_c, *arrays_c = bt.vehicles_near_compiled(e[:, 0], radius)
+            np.testing.assert_array_equal(scene_c, scene)
+            for i, (a, b) in enumerate(zip(arrays_c, arrays)):
+                assert a.dtype == b.dtype, (t, i)
+                np.testing.assert_allclose(a, b, rtol=1e-15, atol=1e-15, err_msg=f"step {t} array {i}")
         n_veh, crossings = bt.n_vehicles(), bt.crossings()
         for k, tr in enumerate(ref):
             x = e[k, 0]

@@ -92,6 +92,7 @@ from sb3_dsach.envs.traffic import (
     idm_free,
     idm_interaction,
 )
+from sb3_dsach.envs.observation_kernels import vehicles_near as _vehicles_near_kernel
 from sb3_dsach.envs.traffic_kernels import step_crossing_roads, step_main_road, stream_window
 
 _any = np.logical_or.reduce
@@ -369,6 +370,17 @@ class BatchedTraffic:
             np.concatenate([mm[DIR], np.zeros(csc.size)])[order],
             np.concatenate([np.zeros(msc.size, dtype=bool), pending])[order],
         )
+
+    def vehicles_near_compiled(self, ego_x: np.ndarray, radius: float) -> tuple[np.ndarray, ...]:
+        """:meth:`vehicles_near` by :func:`~sb3_dsach.envs.observation_kernels.vehicles_near`
+        (``math.atan2`` / ``math.hypot`` for the main road's headings and speeds: equal to numpy's
+        or one bit apart)."""
+        bounds = self._scene_bounds
+        return _vehicles_near_kernel(
+            np.ascontiguousarray(self.M), self.m_sc.searchsorted(bounds), np.ascontiguousarray(self.C),
+            self.c_j, self.c_lane, self.c_sc.searchsorted(bounds), self.j_exit, self.j_box,
+            np.asarray(ego_x, dtype=np.float64), float(radius),
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ stepping
     def step(self, x, y, v_along, u, length, v_des) -> None:

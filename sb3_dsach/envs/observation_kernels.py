@@ -1,6 +1,6 @@
-"""Compiled (numba) per-vehicle part of ``MultiLaneVecEnv._evaluate``: the ego frame, the
-collision test, the observation slots and the cost terms' nearest-vehicle statistics of N
-scenes in one loop.
+"""Compiled (numba) per-vehicle part of ``MultiLaneVecEnv._evaluate``: the vehicles near each
+ego (:func:`vehicles_near`), then the ego frame, the collision test, the observation slots
+and the cost terms' nearest-vehicle statistics of N scenes in one loop (:func:`scene_features`).
 
 The formulas are those of :mod:`sb3_dsach.envs.observation` (``to_ego_frame``,
 ``slot_priority``, ``surrounding_block``) and :mod:`sb3_dsach.envs.rewards`
@@ -17,6 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
+from sb3_dsach.envs.traffic import CBX, CBY, CDX, CDY, CHEAD, CLEN, CS, CV, CWID, DIR, LEN, VY, WID, V, X, Y
 from sb3_dsach.envs.observation import (
     N_SURROUNDING,
     PRIORITY_CROSSING,
@@ -39,6 +40,55 @@ def _overlap(x_e, y_e, h_rel, length, width, ego_length, ego_width):
         and abs(x_e * cr + y_e * sr) < el * c + ew * s + hl
         and abs(-x_e * sr + y_e * cr) < el * s + ew * c + hw
     )
+
+
+@njit(cache=True)
+def vehicles_near(M, m_starts, C, c_j, c_lane, c_starts, j_exit, j_box, ego_x, radius):
+    """``BatchedTraffic.vehicles_near``: (scene, x, y, heading, speed, length, width, direction,
+    pending) of the traffic within ``radius`` of each ego, scene by scene (main road, then crossing)."""
+    n_sc = m_starts.size - 1
+    cap = M.shape[1] + C.shape[1]
+    scene = np.empty(cap, np.int64)
+    xs = np.empty(cap)
+    ys = np.empty(cap)
+    hs = np.empty(cap)
+    vs = np.empty(cap)
+    ls = np.empty(cap)
+    ws = np.empty(cap)
+    direction = np.empty(cap)
+    pending = np.empty(cap, np.bool_)
+    q = 0
+    for k in range(n_sc):
+        lo, hi = ego_x[k] - radius, ego_x[k] + radius
+        for c in range(m_starts[k], m_starts[k + 1]):
+            xv = M[X, c]
+            if not (xv > lo and xv < hi):
+                continue
+            scene[q] = k
+            xs[q] = xv
+            ys[q] = M[Y, c]
+            hs[q] = math.atan2(M[VY, c], M[V, c] * M[DIR, c])
+            vs[q] = math.hypot(M[V, c], M[VY, c])
+            ls[q] = M[LEN, c]
+            ws[q] = M[WID, c]
+            direction[q] = M[DIR, c]
+            pending[q] = False
+            q += 1
+        for c in range(c_starts[k], c_starts[k + 1]):
+            xv = C[CBX, c] + C[CS, c] * C[CDX, c]
+            if not (xv > lo and xv < hi):
+                continue
+            scene[q] = k
+            xs[q] = xv
+            ys[q] = C[CBY, c] + C[CS, c] * C[CDY, c]
+            hs[q] = C[CHEAD, c]
+            vs[q] = C[CV, c]
+            ls[q] = C[CLEN, c]
+            ws[q] = C[CWID, c]
+            direction[q] = 0.0
+            pending[q] = C[CS, c] - 0.5 * C[CLEN, c] < j_exit[k, c_j[c], c_lane[c]] and j_box[k, c_j[c], 1] > ego_x[k]
+            q += 1
+    return scene[:q], xs[:q], ys[:q], hs[:q], vs[:q], ls[:q], ws[:q], direction[:q], pending[:q]
 
 
 @njit(cache=True)

@@ -348,9 +348,9 @@ class MultiLaneVecEnv(VecEnv):
         cw = self._cw
         x, y, phi, u, v, w = self.state
         el, ew = self._ego_length, self._ego_width
-        near = self.traffic.vehicles_near(x, self._radius)
         ego_lane = self._ego_lane(y)
         if self.backend == "numba":
+            near = self.traffic.vehicles_near_compiled(x, self._radius)
             crashed, o_sur, front_gap, x_front, y_min, ttc, ttc_f = scene_features(
                 *near, x, y, phi, np.cos(phi), np.sin(phi), u, ego_lane, el, ew, self._half_width,
                 self._lane_width, self._perception, self._obs_behind, cw["d_front"], cw["d_side"],
@@ -358,7 +358,7 @@ class MultiLaneVecEnv(VecEnv):
             )  # fmt: skip
         else:
             crashed, o_sur, front_gap, x_front, y_min, ttc, ttc_f = self._scene_features_numpy(
-                near, x, y, phi, u, ego_lane
+                self.traffic.vehicles_near(x, self._radius), x, y, phi, u, ego_lane
             )
         d_left, d_right = -y, y + self._half_width
         out_of_area = (d_left < 0.0) | (d_right < 0.0)
