@@ -6,8 +6,9 @@ multilane-v0 simulated in the same scene (``env.unwrapped.n_vehicles``). Both ru
 actions (uniform, drawn beforehand) from a fixed seed, single process, resets included.
 
 Batched scenes: ``MultiLaneVecEnv`` with ``--vec-envs`` (20) default scenes, random actions,
-auto-resets included, against the single env's steps/s of the default scene in the same run
-(bars: >= 20,000 env steps/s and >= 5x the single env).
+auto-resets included, with the compiled backend (numba, the default) and the numpy reference,
+against the single env's steps/s of the default scene in the same run (bars: >= 20,000 env
+steps/s and >= 5x the single env).
 
 Scenes: the default config (training scene), a dense one (``traffic_density_scale`` 1.4,
 flows U[1000, 1200] veh/h), and the default traffic on a 500 m and a 12 km route (20
@@ -73,15 +74,20 @@ def run(env: gym.Env, steps: int, seed: int) -> dict:
     }
 
 
-def run_batched(n_envs: int, vec_steps: int, seed: int) -> dict:
-    """Env steps/s of ``MultiLaneVecEnv(n_envs)`` over ``vec_steps`` random-action steps (auto-resets included)."""
+def run_batched(n_envs: int, vec_steps: int, seed: int, backend: str = "numba", warmup: int = 20) -> dict:
+    """Env steps/s of ``MultiLaneVecEnv(n_envs, backend=backend)`` over ``vec_steps`` random-action
+    steps (auto-resets included), after ``warmup`` untimed steps (numba loads its compiled kernels
+    from the cache, or compiles them, at the first call)."""
     from sb3_dsach.envs.vec_env import MultiLaneVecEnv
 
-    env = MultiLaneVecEnv(n_envs)
+    env = MultiLaneVecEnv(n_envs, backend=backend)
     env.seed(seed)
     env.reset()
     low, high = env.action_space.low, env.action_space.high
-    actions = np.random.default_rng(seed).uniform(low, high, size=(vec_steps, n_envs, *low.shape))
+    rng = np.random.default_rng(seed)
+    for _ in range(warmup):
+        env.step(rng.uniform(low, high, size=(n_envs, *low.shape)))
+    actions = rng.uniform(low, high, size=(vec_steps, n_envs, *low.shape))
     resets = 0
     start, cpu_start = time.perf_counter(), time.process_time()
     for k in range(vec_steps):
@@ -93,6 +99,7 @@ def run_batched(n_envs: int, vec_steps: int, seed: int) -> dict:
     steps = vec_steps * n_envs
     return {
         "n_envs": n_envs,
+        "backend": backend,
         "steps": steps,
         "seconds": elapsed,
         "steps_per_s": steps / elapsed,
@@ -161,19 +168,28 @@ def update_docs(results: dict, path: Path) -> None:
     vec = results.get("batched")
     if vec:
         single = rows["default"]["multilane"]
+        vec_np = results.get("batched_numpy")
         vec_lines = [
             "## Batched scenes",
             "",
             f"`MultiLaneVecEnv({vec['n_envs']})` (`sb3_dsach.make_multilane_vec_env`): all scenes' traffic in one set "
-            "of arrays, one numpy pass per step; random actions, auto-resets included, measured in the same run "
+            "of arrays; the per-vehicle loops compiled (`backend=\"numba\"`, the default) or vectorised numpy "
+            "(`backend=\"numpy\"`, the reference); random actions, auto-resets included, measured in the same run "
             f"as the single env above (`{results['command']}`).",
             "",
             "| env | env steps/s (wall / CPU) | x single env (wall / CPU) |",
             "|---|---|---|",
             f"| single `multilane-v0`, default scene | {single['steps_per_s']:.0f} / {single['cpu_steps_per_s']:.0f} "
             "| 1.0x / 1.0x |",
-            f"| `MultiLaneVecEnv({vec['n_envs']})` | {vec['steps_per_s']:.0f} / {vec['cpu_steps_per_s']:.0f} "
+            f"| `MultiLaneVecEnv({vec['n_envs']})`, numba | {vec['steps_per_s']:.0f} / {vec['cpu_steps_per_s']:.0f} "
             f"| {vec['ratio']:.1f}x / {vec['cpu_ratio']:.1f}x |",
+        ]
+        if vec_np:
+            vec_lines.append(
+                f"| `MultiLaneVecEnv({vec_np['n_envs']})`, numpy | {vec_np['steps_per_s']:.0f} / "
+                f"{vec_np['cpu_steps_per_s']:.0f} | {vec_np['ratio']:.1f}x / {vec_np['cpu_ratio']:.1f}x |"
+            )
+        vec_lines += [
             "",
             "Bars (issue 10): >= 20,000 env steps/s with 20 scenes and >= 5x the single env.",
             "",
@@ -241,17 +257,20 @@ def main() -> None:
             flush=True,
         )
     if args.vec_envs > 0:
-        vec = run_batched(args.vec_envs, args.vec_steps, args.seed)
         single = results["scenes"]["default"]["multilane"]
-        vec["ratio"] = vec["steps_per_s"] / single["steps_per_s"]
-        vec["cpu_ratio"] = vec["cpu_steps_per_s"] / single["cpu_steps_per_s"]
-        results["batched"] = vec
-        print(
-            f"MultiLaneVecEnv({vec['n_envs']}): {vec['steps_per_s']:7.0f} env steps/s (CPU time "
-            f"{vec['cpu_steps_per_s']:.0f}; {vec['resets']} resets): {vec['ratio']:.1f}x the single env "
-            f"(CPU time {vec['cpu_ratio']:.1f}x)",
-            flush=True,
-        )
+        for key, backend in (("batched", "numba"), ("batched_numpy", "numpy")):
+            vec = run_batched(args.vec_envs, args.vec_steps, args.seed, backend=backend)
+            vec["ratio"] = vec["steps_per_s"] / single["steps_per_s"]
+            vec["cpu_ratio"] = vec["cpu_steps_per_s"] / single["cpu_steps_per_s"]
+            results[key] = vec
+            print(
+                f"MultiLaneVecEnv({vec['n_envs']}, backend={backend!r}): {vec['steps_per_s']:7.0f} env steps/s "
+                f"(CPU time {vec['cpu_steps_per_s']:.0f}; {vec['resets']} resets): {vec['ratio']:.1f}x the "
+                f"single env (CPU time {vec['cpu_ratio']:.1f}x)",
+                flush=True,
+            )
+        results["numba_over_numpy"] = results["batched"]["cpu_steps_per_s"] / results["batched_numpy"]["cpu_steps_per_s"]
+        print(f"numba / numpy backend (CPU time): {results['numba_over_numpy']:.2f}x")
     results["route_length_ratio"] = (
         results["scenes"]["route_12km"]["multilane"]["cpu_steps_per_s"]
         / results["scenes"]["route_500m"]["multilane"]["cpu_steps_per_s"]
