@@ -1176,29 +1176,34 @@ class BatchedTraffic:
         row_lane: list[int] = []
         row_sc: list[int] = []
         scenes = np.flatnonzero(_any(need, axis=1)).tolist()
+        # (Python lists once: the per-scene loop below reads single elements)
+        need_l, lo_l, hi_l, has_l = need.tolist(), lo.tolist(), hi.tolist(), has.tolist()
+        x_min_l, v_min_l, x_max_l, v_max_l = x_min.tolist(), v_min.tolist(), x_max.tolist(), v_max.tolist()
+        pend_ok, pend_sp = self.pend_ok, self.pend_sp
         for k in scenes:
             n0 = len(rows)
+            lanes_k = [lane for lane, flag in enumerate(need_l[k]) if flag]
             self._spawn_scene(
                 k,
-                need[k].nonzero()[0].tolist(),
-                float(lo[k]),
-                float(hi[k]),
-                has[k].tolist(),
-                x_min[k].tolist(),
-                v_min[k].tolist(),
-                x_max[k].tolist(),
-                v_max[k].tolist(),
+                lanes_k,
+                lo_l[k],
+                hi_l[k],
+                has_l[k],
+                x_min_l[k],
+                v_min_l[k],
+                x_max_l[k],
+                v_max_l[k],
                 rows,
                 row_lane,
             )
             row_sc += [k] * (len(rows) - n0)
             nxt = self._tr[k]._next
-            for lane in need[k].nonzero()[0].tolist():
+            for lane in lanes_k:
                 for edge in (0, 1):
                     cand = nxt.get((lane, edge))
-                    self.pend_ok[k, lane, edge] = cand is not None
+                    pend_ok[k, lane, edge] = cand is not None
                     if cand is not None:
-                        self.pend_sp[k, lane, edge] = cand[4]
+                        pend_sp[k, lane, edge] = cand[4]
         if not rows:
             return
         cols = np.zeros((N_MAIN_FIELDS, len(rows)))
