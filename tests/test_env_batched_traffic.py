@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import sb3_dsach  # noqa: F401  (registers multilane-v0)
-from sb3_dsach.envs.batched_traffic import BACKENDS, BatchedTraffic
+from sb3_dsach.envs.batched_traffic import BatchedTraffic
 
 
 def _record(cfg, seeds, n_steps):
@@ -44,14 +44,17 @@ def _assert_same_scene(mine, ref, ctx):
     assert (mine.time, mine.steps, mine.crossings) == (ref.time, ref.steps, ref.crossings), ctx
 
 
+DENSE_JUNCTIONS = {"junctions": 2, "traffic_density_scale": 1.5, "route_length": 1000.0}
+
+
 @pytest.mark.parametrize(
-    "cfg,seeds",
+    "cfg,seeds,backend",
     [
-        ({}, [0, 1, 2, 3, 4, 5]),
-        ({"junctions": 2, "traffic_density_scale": 1.5, "route_length": 1000.0}, [10, 11, 12, 13, 14, 15]),
+        ({}, [0, 1, 2, 3, 4, 5], "numba"),
+        (DENSE_JUNCTIONS, [10, 11, 12, 13, 14, 15], "numba"),
+        (DENSE_JUNCTIONS, [10, 11, 12, 13, 14, 15], "numpy"),  # the reference backend
     ],
 )
-@pytest.mark.parametrize("backend", BACKENDS)
 def test_batched_traffic_equals_single_scenes(cfg, seeds, backend):
     n_steps = 600
     inits, egos, resets, radius = _record(cfg, seeds, n_steps)

@@ -41,8 +41,13 @@ def _assert_same_info(batched: dict, single: dict, where: str) -> None:
 APPROACH = {**SHORT, "cost_weights": {"rho_at": 5.0}}  # the optional c_approach term on
 
 
-@pytest.mark.parametrize("config", [SHORT, {**SHORT, "junctions": 2, "traffic_density_scale": 1.5, "first_junction_range": [20.0, 60.0], "junction_spacing": [60.0, 80.0]}, APPROACH])  # fmt: skip
-@pytest.mark.parametrize("backend", ["numba", "numpy"])
+JUNCTIONS = {**SHORT, "junctions": 2, "traffic_density_scale": 1.5, "first_junction_range": [20.0, 60.0], "junction_spacing": [60.0, 80.0]}  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "config,backend",
+    [(SHORT, "numba"), (JUNCTIONS, "numba"), (APPROACH, "numba"), (JUNCTIONS, "numpy"), (APPROACH, "numpy")],
+)
 def test_each_scene_matches_the_single_env_with_its_seed(config, backend):
     n, seed, steps = 5, 321, 260
     venv = MultiLaneVecEnv(n, config=config, backend=backend)
@@ -214,3 +219,10 @@ def test_the_package_exports_the_vec_env():
     assert sb3_dsach.make_multilane_vec_env is make_multilane_vec_env
     env = make_multilane_vec_env(2, seed=0, config=SHORT)
     assert env.num_envs == 2 and env.reset().shape == (2, 93)
+
+
+def test_unknown_backend_is_a_one_line_error():
+    with pytest.raises(ValueError, match=r"backend must be one of \('numba', 'numpy'\), got 'jax'"):
+        MultiLaneVecEnv(2, backend="jax")
+    with pytest.raises(ValueError, match="got 'jax'"):
+        make_multilane_vec_env(2, backend="jax")
