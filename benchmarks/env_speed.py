@@ -173,8 +173,8 @@ def update_docs(results: dict, path: Path) -> None:
             "## Batched scenes",
             "",
             f"`MultiLaneVecEnv({vec['n_envs']})` (`sb3_dsach.make_multilane_vec_env`): all scenes' traffic in one set "
-            "of arrays; the per-vehicle loops compiled (`backend=\"numba\"`, the default) or vectorised numpy "
-            "(`backend=\"numpy\"`, the reference); random actions, auto-resets included, measured in the same run "
+            'of arrays; the per-vehicle loops compiled (`backend="numba"`, the default) or vectorised numpy '
+            '(`backend="numpy"`, the reference); random actions, auto-resets included, measured in the same run '
             f"as the single env above (`{results['command']}`).",
             "",
             "| env | env steps/s (wall / CPU) | x single env (wall / CPU) |",
@@ -218,8 +218,12 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=5000, help="multilane-v0 steps per scene")
     parser.add_argument("--yardstick-steps", type=int, default=300, help="highway-v0 steps per scene")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--vec-envs", type=int, default=20, help="scenes of the MultiLaneVecEnv run (0: skip it)")
-    parser.add_argument("--vec-steps", type=int, default=1000, help="MultiLaneVecEnv steps (x vec-envs env steps)")
+    parser.add_argument(
+        "--vec-envs", type=int, default=20, help="scenes of the MultiLaneVecEnv run (0: skip it)"
+    )
+    parser.add_argument(
+        "--vec-steps", type=int, default=1000, help="MultiLaneVecEnv steps (x vec-envs env steps)"
+    )
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "env_speed.json")
     parser.add_argument(
         "--update-docs", action="store_true", help="rewrite the Environment section of docs/benchmarks.md"
@@ -269,7 +273,9 @@ def main() -> None:
                 f"single env (CPU time {vec['cpu_ratio']:.1f}x)",
                 flush=True,
             )
-        results["numba_over_numpy"] = results["batched"]["cpu_steps_per_s"] / results["batched_numpy"]["cpu_steps_per_s"]
+        results["numba_over_numpy"] = (
+            results["batched"]["cpu_steps_per_s"] / results["batched_numpy"]["cpu_steps_per_s"]
+        )
         print(f"numba / numpy backend (CPU time): {results['numba_over_numpy']:.2f}x")
     results["route_length_ratio"] = (
         results["scenes"]["route_12km"]["multilane"]["cpu_steps_per_s"]

@@ -43,6 +43,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from sb3_dsach.envs.dynamics import AX_MAX
+from sb3_dsach.envs.observation_kernels import vehicles_near as _vehicles_near_kernel
 from sb3_dsach.envs.traffic import (
     _K,
     ACC_MAX,
@@ -92,7 +93,6 @@ from sb3_dsach.envs.traffic import (
     idm_free,
     idm_interaction,
 )
-from sb3_dsach.envs.observation_kernels import vehicles_near as _vehicles_near_kernel
 from sb3_dsach.envs.traffic_kernels import step_crossing_roads, step_main_road, stream_window
 
 _any = np.logical_or.reduce

@@ -17,7 +17,6 @@ import math
 import numpy as np
 from numba import njit
 
-from sb3_dsach.envs.traffic import CBX, CBY, CDX, CDY, CHEAD, CLEN, CS, CV, CWID, DIR, LEN, VY, WID, V, X, Y
 from sb3_dsach.envs.observation import (
     N_SURROUNDING,
     PRIORITY_CROSSING,
@@ -26,9 +25,10 @@ from sb3_dsach.envs.observation import (
     PRIORITY_OTHER,
     SUR_FEATURES,
 )
+from sb3_dsach.envs.traffic import CBX, CBY, CDX, CDY, CHEAD, CLEN, CS, CV, CWID, DIR, LEN, VY, WID, V, X, Y
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _overlap(x_e, y_e, h_rel, length, width, ego_length, ego_width):
     """``rewards.rectangles_overlap`` of one vehicle."""
     cr, sr = math.cos(h_rel), math.sin(h_rel)
@@ -42,7 +42,7 @@ def _overlap(x_e, y_e, h_rel, length, width, ego_length, ego_width):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def vehicles_near(M, m_starts, C, c_j, c_lane, c_starts, j_exit, j_box, ego_x, radius):
     """``BatchedTraffic.vehicles_near``: (scene, x, y, heading, speed, length, width, direction,
     pending) of the traffic within ``radius`` of each ego, scene by scene (main road, then crossing)."""
@@ -86,12 +86,14 @@ def vehicles_near(M, m_starts, C, c_j, c_lane, c_starts, j_exit, j_box, ego_x, r
             ls[q] = C[CLEN, c]
             ws[q] = C[CWID, c]
             direction[q] = 0.0
-            pending[q] = C[CS, c] - 0.5 * C[CLEN, c] < j_exit[k, c_j[c], c_lane[c]] and j_box[k, c_j[c], 1] > ego_x[k]
+            pending[q] = (
+                C[CS, c] - 0.5 * C[CLEN, c] < j_exit[k, c_j[c], c_lane[c]] and j_box[k, c_j[c], 1] > ego_x[k]
+            )
             q += 1
     return scene[:q], xs[:q], ys[:q], hs[:q], vs[:q], ls[:q], ws[:q], direction[:q], pending[:q]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def scene_features(
     scene,
     xs,
@@ -213,3 +215,139 @@ def scene_features(
                 o_sur[k, r, 7] = 1.0
         i = b
     return crashed, o_sur, front_gap, x_front, y_min, ttc_rear, ttc_front
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _huber(x):
+    """``rewards.huber`` (delta 1)."""
+    a = abs(x)
+    return 0.5 * a * a if a <= 1.0 else a - 0.5
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _bounded(rho, value, scale):
+    """``rho (1 - tanh(value / scale))`` where ``value`` is finite, else 0 (no such vehicle)."""
+    return rho * (1.0 - math.tanh(value / scale)) if math.isfinite(value) else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def scene_outputs(
+    crashed,
+    front_gap,
+    x_front,
+    y_min,
+    ttc_rear,
+    ttc_front,
+    o_sur,
+    state,
+    a_x,
+    delta,
+    a_x_prev,
+    delta_prev,
+    d_a_x,
+    d_delta,
+    v_ref,
+    ref_lane,
+    x_end,
+    half_width,
+    lane_width,
+    ego_width,
+    previews,
+    scale,
+    cost_w,
+    reward_w,
+):
+    """Per scene, from :func:`scene_features`' statistics: the cost terms (``rewards.cost_terms``),
+    the reward terms (``rewards.reward_terms``), the reference errors and the scaled observation
+    (``observation.assemble``).
+
+    ``cost_w``: v_eps, rho_ft, dt_ft, rho_fs, d_st, rho_ss, d_ss, rho_rt, t_rt, rho_at, t_at,
+    rho_b, d_b, collision_penalty, out_of_area_penalty; ``reward_w``: rho_y, rho_v, rho_phi,
+    rho_acc, rho_delta, rho_r, r_live. Returns ``(obs float32, costs (n, 10): c_front,
+    c_space_front, c_space_side, c_space, c_rear, c_approach, c_b, collision, out_of_area
+    penalty, cost; rewards (n, 5): r_trac, r_act, r_comf, r_live, reward; errors (n, 3): e_y,
+    e_phi, e_v; out_of_area; arrived)``.
+    """
+    n = crashed.size
+    v_eps, rho_ft, dt_ft, rho_fs, d_st, rho_ss, d_ss, rho_rt, t_rt, rho_at, t_at = cost_w[:11]
+    rho_b, d_b, collision_penalty, out_penalty = cost_w[11], cost_w[12], cost_w[13], cost_w[14]
+    rho_y, rho_v, rho_phi, rho_acc, rho_delta, rho_r, r_live = reward_w[:7]
+    n_obs = scale.size
+    n_prev = previews.size
+    obs = np.empty((n, n_obs), np.float32)
+    costs = np.empty((n, 10))
+    rewards = np.empty((n, 5))
+    errors = np.empty((n, 3))
+    out_of_area = np.empty(n, np.bool_)
+    arrived = np.empty(n, np.bool_)
+    vec = np.empty(n_obs)
+    for k in range(n):
+        x, y, phi, u, v, w = state[0, k], state[1, k], state[2, k], state[3, k], state[4, k], state[5, k]
+        d_left, d_right = -y, y + half_width
+        out = d_left < 0.0 or d_right < 0.0
+        out_of_area[k] = out
+        arrived[k] = not crashed[k] and not out and x >= x_end[k]
+        # costs
+        v_safe = max(u, v_eps)
+        c_front = _bounded(rho_ft, front_gap[k], v_safe * dt_ft)
+        c_space_front = _bounded(rho_fs, x_front[k], d_st) if math.isfinite(front_gap[k]) else 0.0
+        c_space_side = _bounded(rho_ss, y_min[k], d_ss)
+        c_rear = _bounded(rho_rt, ttc_rear[k], t_rt)
+        c_approach = _bounded(rho_at, ttc_front[k], t_at) if rho_at > 0.0 else 0.0
+        g_b = max(min(d_left, d_right) - 0.5 * ego_width, 0.0)
+        c_b = rho_b * (1.0 - math.tanh(g_b / d_b))
+        c_space = c_space_front + c_space_side
+        collision = collision_penalty if crashed[k] else 0.0
+        out_pen = out_penalty if out else 0.0
+        costs[k, 0] = c_front
+        costs[k, 1] = c_space_front
+        costs[k, 2] = c_space_side
+        costs[k, 3] = c_space
+        costs[k, 4] = c_rear
+        costs[k, 5] = c_approach
+        costs[k, 6] = c_b
+        costs[k, 7] = collision
+        costs[k, 8] = out_pen
+        costs[k, 9] = c_front + c_space + c_rear + c_b + collision + out_pen + c_approach
+        # reward and reference errors
+        y_ref = -(ref_lane[k] + 0.5) * lane_width
+        e_y = y - y_ref
+        e_phi = (phi + math.pi) % (2.0 * math.pi) - math.pi
+        e_v = u - v_ref[k]
+        errors[k, 0] = e_y
+        errors[k, 1] = e_phi
+        errors[k, 2] = e_v
+        r_trac = -rho_y * _huber(e_y) - rho_v * _huber(e_v) - rho_phi * _huber(e_phi)
+        r_act = -rho_acc * a_x[k] * a_x[k] - rho_delta * delta[k] * delta[k]
+        r_comf = -rho_r * _huber(w) - rho_acc * d_a_x[k] * d_a_x[k] - rho_delta * d_delta[k] * d_delta[k]
+        rewards[k, 0] = r_trac
+        rewards[k, 1] = r_act
+        rewards[k, 2] = r_comf
+        rewards[k, 3] = r_live
+        rewards[k, 4] = r_trac + r_act + r_comf + r_live
+        # observation
+        vec[0] = d_left
+        vec[1] = d_right
+        vec[2] = u
+        vec[3] = v
+        vec[4] = w
+        vec[5] = delta[k]
+        vec[6] = a_x[k]
+        vec[7] = delta_prev[k]
+        vec[8] = a_x_prev[k]
+        c_e, s_e = math.cos(e_phi), math.sin(e_phi)
+        for p in range(n_prev):
+            b = 9 + 5 * p
+            vec[b] = -v_ref[k] * previews[p]
+            vec[b + 1] = e_y
+            vec[b + 2] = c_e
+            vec[b + 3] = s_e
+            vec[b + 4] = e_v
+        b = 9 + 5 * n_prev
+        for r in range(N_SURROUNDING):
+            for f in range(SUR_FEATURES):
+                vec[b] = o_sur[k, r, f]
+                b += 1
+        for i in range(n_obs):
+            obs[k, i] = vec[i] * scale[i]
+    return obs, costs, rewards, errors, out_of_area, arrived

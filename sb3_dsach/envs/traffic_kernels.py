@@ -58,8 +58,8 @@ from sb3_dsach.envs.traffic import (
     TIMER,
     VDES,
     VY,
-    V,
     YIELD_BRAKING,
+    V,
     X,
     Y,
 )
@@ -67,7 +67,7 @@ from sb3_dsach.envs.traffic import (
 _INV_SQRT_AB = 1.0 / _SQRT_AB  # as idm_interaction's (1.0 / _SQRT_AB)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _idm_free(v, v_des):
     """``traffic.idm_free`` of one vehicle."""
     r = v / max(v_des, 0.01)
@@ -76,7 +76,7 @@ def _idm_free(v, v_des):
     return COMFORT_ACC_MAX - COMFORT_ACC_MAX * r
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _idm_interaction(v, distance, v_lead, half_lengths):
     """``traffic.idm_interaction`` of one vehicle."""
     d_star = v * (TIME_WANTED + (v - v_lead) * _INV_SQRT_AB)
@@ -90,7 +90,7 @@ def _idm_interaction(v, distance, v_lead, half_lengths):
     return d_star
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _bisect_right(a, n, q):
     """``np.searchsorted(a[:n], q, side="right")``."""
     lo, hi = 0, n
@@ -103,7 +103,7 @@ def _bisect_right(a, n, q):
     return lo
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def step_main_road(
     M,
     m_lane,
@@ -251,7 +251,10 @@ def step_main_road(
             x_i = M[X, c]
             away = True
             for j in range(n_j):
-                if not (x_i < j_box[k, j, 0] - NO_LANE_CHANGE_DISTANCE or x_i > j_box[k, j, 1] + NO_LANE_CHANGE_DISTANCE):
+                if not (
+                    x_i < j_box[k, j, 0] - NO_LANE_CHANGE_DISTANCE
+                    or x_i > j_box[k, j, 1] + NO_LANE_CHANGE_DISTANCE
+                ):
                     away = False
             if not away:
                 continue
@@ -303,8 +306,7 @@ def step_main_road(
             M[Y, c] += vy * dt
 
 
-
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _travel_time(distance, v0, acc, v_max):
     """``traffic.travel_time`` of one (distance, vehicle) pair."""
     v0 = max(v0, 0.0)
@@ -316,18 +318,18 @@ def _travel_time(distance, v0, acc, v_max):
     return t_acc + t_cruise
 
 
-@njit(cache=True, inline="always")
-def _lane_interval(C, c, l, j_sin, j_abs_cos, lane_y, lane_width):
-    """``Traffic._lane_intervals`` of crossing vehicle ``c`` and main lane ``l``: (lo, hi)."""
+@njit(cache=True, error_model="numpy", inline="always")
+def _lane_interval(C, c, ml, j_sin, j_abs_cos, lane_y, lane_width):
+    """``Traffic._lane_intervals`` of crossing vehicle ``c`` and main lane ``ml``: (lo, hi)."""
     ext = 0.5 * C[CLEN, c] * j_sin + 0.5 * C[CWID, c] * j_abs_cos + 0.5 * lane_width
     sigma = C[CDY, c]
-    rel = lane_y[l] - C[CBY, c]
+    rel = lane_y[ml] - C[CBY, c]
     a = (rel - ext) / sigma
     b = (rel + ext) / sigma
     return min(a, b), max(a, b)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def step_crossing_roads(
     C,
     c_j,
@@ -444,7 +446,9 @@ def step_crossing_roads(
                 lo = j_x[k, j] - STREAM_RANGE
                 hi = j_x[k, j] + STREAM_RANGE
                 ne = 0
-                for copy in range(2):  # the vehicles in their present lane, then the copies of lane-changing ones
+                for copy in range(
+                    2
+                ):  # the vehicles in their present lane, then the copies of lane-changing ones
                     for i in range(nv):
                         c = ma + i
                         xv = M[X, c]
@@ -497,12 +501,14 @@ def step_crossing_roads(
                     v = C[CV, c]
                     v_des = C[CVDES, c]
                     lc = c_lane[c]
-                    for l in range(L):
-                        lo_l, hi_l = _lane_interval(C, c, l, j_sin[k, j], j_abs_cos[k, j], lane_y, lane_width)
-                        s_lo[l] = lo_l
-                        s_hi[l] = hi_l
-                        t_in[l] = _travel_time(max(lo_l - s, 0.0), v, COMFORT_ACC_MAX, v_des)
-                        t_out[l] = _travel_time(max(hi_l - s, 0.0), v, cross_acc, v_des)
+                    for ml in range(L):
+                        lo_l, hi_l = _lane_interval(
+                            C, c, ml, j_sin[k, j], j_abs_cos[k, j], lane_y, lane_width
+                        )
+                        s_lo[ml] = lo_l
+                        s_hi[ml] = hi_l
+                        t_in[ml] = _travel_time(max(lo_l - s, 0.0), v, COMFORT_ACC_MAX, v_des)
+                        t_out[ml] = _travel_time(max(hi_l - s, 0.0), v, cross_acc, v_des)
                     held = math.isfinite(C[CHOLD, c])
                     mm = gap_margin if held else 0.5 * gap_margin
                     accepts = True
@@ -527,7 +533,11 @@ def step_crossing_roads(
                         t_clear = max(a_out, 0.0) / max(ev, 0.5) if ev > 0.5 else np.inf
                         relevant = d_out > 0.0 and a_out > 0.0
                         if near[i]:  # Traffic._accepts_gap
-                            ok = t_arr >= t_out[el] + gap_margin or t_clear <= t_in[el] - gap_margin or not relevant
+                            ok = (
+                                t_arr >= t_out[el] + gap_margin
+                                or t_clear <= t_in[el] - gap_margin
+                                or not relevant
+                            )
                             accepts = accepts and ok
                         else:  # Traffic._update_holds
                             can_stop = a_in > ev * ev / (2.0 * e_brake[e]) + STOP_ROOM
@@ -574,8 +584,8 @@ def step_crossing_roads(
         # ---- Traffic._crossing_obstacles: the lane bands busy vehicles are (about to be) in,
         # and each one's own crossing lane's conflict area in them
         for j in range(n_j):
-            for l in range(L):
-                band[l] = False
+            for ml in range(L):
+                band[ml] = False
             for i in range(nc):
                 c = a + i
                 if c_j[c] != j or not (C[CCOMMIT, c] > 0.0):
@@ -585,22 +595,22 @@ def step_crossing_roads(
                     continue
                 reach = min(s + C[CV, c] * obstacle_lookahead + 1.0, C[CHOLD, c])
                 lc = c_lane[c]
-                for l in range(L):
-                    lo_l, hi_l = _lane_interval(C, c, l, j_sin[k, j], j_abs_cos[k, j], lane_y, lane_width)
+                for ml in range(L):
+                    lo_l, hi_l = _lane_interval(C, c, ml, j_sin[k, j], j_abs_cos[k, j], lane_y, lane_width)
                     if reach > lo_l and s < hi_l:
-                        band[l] = True
-                        obs_lane[n_obs] = k * L + l
-                        obs_s[n_obs] = pair_lo[k, j, lc, l] if l < n else -pair_hi[k, j, lc, l]
+                        band[ml] = True
+                        obs_lane[n_obs] = k * L + ml
+                        obs_s[n_obs] = pair_lo[k, j, lc, ml] if ml < n else -pair_hi[k, j, lc, ml]
                         n_obs += 1
-            for l in range(L):
-                if band[l]:
-                    obs_lane[n_obs] = k * L + l
-                    obs_s[n_obs] = lane_lo[k, j, l] if l < n else -lane_hi[k, j, l]
+            for ml in range(L):
+                if band[ml]:
+                    obs_lane[n_obs] = k * L + ml
+                    obs_s[n_obs] = lane_lo[k, j, ml] if ml < n else -lane_hi[k, j, ml]
                     n_obs += 1
     return obs_lane[:n_obs].copy(), obs_s[:n_obs].copy()
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _window_stat(g, xv, vv, has, x_min, v_min, x_max, v_max):
     """One entry of a (scene, lane) group: the smallest / largest x, the speed at the first of each."""
     if not has[g]:
@@ -616,8 +626,10 @@ def _window_stat(g, xv, vv, has, x_min, v_min, x_max, v_max):
         v_max[g] = vv
 
 
-@njit(cache=True)
-def stream_window(M, m_lane, starts, phase, ego_x, ego_y, ego_v, ego_in, behind, ahead, n, inv_lane_width, lane_width):
+@njit(cache=True, error_model="numpy")
+def stream_window(
+    M, m_lane, starts, phase, ego_x, ego_y, ego_v, ego_in, behind, ahead, n, inv_lane_width, lane_width
+):
     """The bookkeeping of ``Traffic._stream`` for the scenes ``phase``, before any rng call.
 
     Returns ``(out, has, x_min, v_min, x_max, v_max)``: the vehicles that left the window

@@ -43,7 +43,7 @@ from sb3_dsach.envs.dynamics import (
 )
 from sb3_dsach.envs.multilane import MultiLaneEnv
 from sb3_dsach.envs.observation import N_SURROUNDING, OBS_SIZE, SUR_FEATURES, slot_priority
-from sb3_dsach.envs.observation_kernels import scene_features
+from sb3_dsach.envs.observation_kernels import scene_features, scene_outputs
 from sb3_dsach.envs.rewards import rectangles_overlap
 
 _TWO_PI = 2.0 * math.pi
@@ -62,6 +62,10 @@ _COST_KEYS = (
     "out_of_area",
 )
 _REWARD_KEYS = ("r_trac", "r_act", "r_comf", "r_live", "reward")
+# the weights scene_outputs takes, in its order
+_COST_WEIGHT_KEYS = ("v_eps", "rho_ft", "dt_ft", "rho_fs", "d_st", "rho_ss", "d_ss", "rho_rt", "t_rt", "rho_at", "t_at",
+                     "rho_b", "d_b", "collision_penalty", "out_of_area_penalty")  # fmt: skip
+_REWARD_WEIGHT_KEYS = ("rho_y", "rho_v", "rho_phi", "rho_acc", "rho_delta", "rho_r", "r_live")
 
 
 # ---------------------------------------------------------------------- pure array maths (N scenes)
@@ -307,7 +311,9 @@ class MultiLaneVecEnv(VecEnv):
         lane_offset = np.where(in_lanes, np.floor(-ys / self._lane_width) - ego_lane[scene], 99.0)
         same_direction = direction > 0.0
         d_front = cw["d_front"]
-        priority = slot_priority(xs - x[scene], lane_offset, same_direction, pending, d_front, self._obs_behind)
+        priority = slot_priority(
+            xs - x[scene], lane_offset, same_direction, pending, d_front, self._obs_behind
+        )
         # surrounding block (observation.surrounding_block): per scene, by priority then distance
         o_sur = np.zeros((n, N_SURROUNDING, SUR_FEATURES))
         idx = (d2 <= self._perception * self._perception).nonzero()[0]
@@ -320,7 +326,9 @@ class MultiLaneVecEnv(VecEnv):
             keep = rank < N_SURROUNDING
             idx, sc, rank = idx[keep], sc[keep], rank[keep]
             h = h_rel[idx]
-            rows = np.stack([x_e[idx], y_e[idx], np.cos(h), np.sin(h), vs[idx], ls[idx], ws[idx], np.ones(idx.size)], 1)
+            rows = np.stack(
+                [x_e[idx], y_e[idx], np.cos(h), np.sin(h), vs[idx], ls[idx], ws[idx], np.ones(idx.size)], 1
+            )
             o_sur.reshape(-1, SUR_FEATURES)[sc * N_SURROUNDING + rank] = rows
         # the cost terms' nearest-vehicle statistics (rewards.cost_terms)
         half_l = 0.5 * (el + ls)
@@ -355,6 +363,31 @@ class MultiLaneVecEnv(VecEnv):
                 *near, x, y, phi, np.cos(phi), np.sin(phi), u, ego_lane, el, ew, self._half_width,
                 self._lane_width, self._perception, self._obs_behind, cw["d_front"], cw["d_side"],
                 cw["d_side_window"], cw["d_rear"],
+            )  # fmt: skip
+            obs, costs, rewards, errors, out_of_area, arrived = scene_outputs(
+                crashed, front_gap, x_front, y_min, ttc, ttc_f, o_sur, self.state, self.a_x, self.delta,
+                self.a_x_prev, self.delta_prev, d_a_x, d_delta, self.v_ref, self.ref_lane, self._x_end,
+                self._half_width, self._lane_width, ew, self._previews, self._scale,
+                np.array([cw[key] for key in _COST_WEIGHT_KEYS]), np.array([self._rw[key] for key in _REWARD_WEIGHT_KEYS]),
+            )  # fmt: skip
+            (
+                c_front,
+                c_space_front,
+                c_space_side,
+                c_space,
+                c_rear,
+                c_approach,
+                c_b,
+                collision,
+                out_pen,
+                cost,
+            ) = costs.T
+            r_trac, r_act, r_comf, r_live_a, reward = rewards.T
+            e_y, e_phi, e_v = errors.T
+            return self._finish(
+                obs, reward, crashed, out_of_area, arrived, front_gap, ego_lane, e_y, e_phi, e_v,
+                (c_front, c_space_front, c_space_side, c_space, c_rear, c_approach, c_b, collision, out_pen), cost,
+                (r_trac, r_act, r_comf, r_live_a, reward),
             )  # fmt: skip
         else:
             crashed, o_sur, front_gap, x_front, y_min, ttc, ttc_f = self._scene_features_numpy(
@@ -420,18 +453,24 @@ class MultiLaneVecEnv(VecEnv):
         vec[:, 29:] = o_sur.reshape(n, -1)
         vec *= self._scale
         obs = vec.astype(np.float32)
+        return self._finish(
+            obs, reward, crashed, out_of_area, arrived, front_gap, ego_lane, e_y, e_phi, e_v,
+            (c_front, c_space_front, c_space_side, c_space, c_rear, c_approach, c_b, collision, out_pen), cost,
+            (r_trac, r_act, r_comf, np.full(n, r_live), reward),
+        )  # fmt: skip
+
+    def _finish(
+        self, obs, reward, crashed, out_of_area, arrived, front_gap, ego_lane, e_y, e_phi, e_v, cost_terms, cost,
+        reward_terms,
+    ) -> tuple[np.ndarray, np.ndarray, list[dict]]:  # fmt: skip
+        """The outcome of the step and the infos (the single env's keys and types) of all scenes."""
+        x, y, phi, u, v, w = self.state
         self._outcome = (crashed, out_of_area, arrived)
-        # events and infos (the single env's keys and types)
         braking = (self.a_x < self._braking_threshold) | (front_gap < self._braking_gap)
         event = np.where(crashed, 0, np.where(out_of_area, 1, np.where(braking, 2, 3))).tolist()
         diff = (self.ref_lane - ego_lane).tolist()
-        cost_rows = zip(
-            *(
-                a.tolist()
-                for a in (c_front, c_space_front, c_space_side, c_space, c_rear, c_approach, c_b, collision, out_pen)
-            )
-        )
-        reward_rows = zip(*(a.tolist() for a in (r_trac, r_act, r_comf, np.full(n, r_live), reward)))
+        cost_rows = zip(*(a.tolist() for a in cost_terms))
+        reward_rows = zip(*(a.tolist() for a in reward_terms))
         rows = zip(
             *(
                 a.tolist()
