@@ -1,4 +1,10 @@
-"""The traffic of N independent multilane-v0 scenes, stepped in one numpy pass.
+"""The traffic of N independent multilane-v0 scenes, stepped in one pass.
+
+Two implementations of the per-vehicle work, the same traffic bit for bit: ``backend="numba"``
+(the default) runs it compiled, scene by scene (:mod:`sb3_dsach.envs.traffic_kernels`: the
+single-scene ``Traffic`` arithmetic as loops); ``backend="numpy"`` (described below) runs it as
+vectorised numpy over all scenes at once. What draws random numbers (spawning, arrivals,
+junctions entering the window) is Python in both, in ``Traffic``'s order of rng calls.
 
 :class:`BatchedTraffic` takes N :class:`~sb3_dsach.envs.traffic.Traffic` objects (built and
 populated by ``MultiLaneEnv._reset``, all from the same config) and keeps the vehicles of
