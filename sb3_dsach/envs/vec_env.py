@@ -119,7 +119,8 @@ class MultiLaneVecEnv(VecEnv):
     :param config: multilane-v0 config overrides, shared by all scenes (validated as the env does)
     :param render_mode: ``None``, ``"rgb_array"`` or ``"human"``: scene 0 is rendered
     :param backend: ``"numba"`` (compiled per-vehicle loops, the default) or ``"numpy"`` (the
-        vectorised reference); the same trajectories bit for bit
+        vectorised reference); the same traffic bit for bit, observations and infos equal or a
+        last bit apart (the C library's ``tanh`` / ``cos`` against numpy's)
     """
 
     metadata = MultiLaneEnv.metadata
