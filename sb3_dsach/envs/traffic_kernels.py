@@ -91,6 +91,22 @@ def _idm_interaction(v, distance, v_lead, half_lengths):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _lane_now(M, c, n, inv_lane_width):
+    """``Traffic._lane_now`` of main-road vehicle ``c``: the lane its y is in, within its direction's lanes."""
+    d = M[DIR, c]
+    ln = min(max(int(math.floor(M[Y, c] * d * inv_lane_width)), 0), n - 1)
+    return ln + n if d < 0.0 else ln
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _ego_lanes(ey, ego_half_width, lane_width, n):
+    """The lanes (first, last) the ego's footprint plus its margin overlaps (``Traffic._entries``)."""
+    k_lo = max(int(math.floor(-(ey + ego_half_width) / lane_width)), 0)
+    k_hi = min(int(math.floor(-(ey - ego_half_width) / lane_width)), n - 1)
+    return k_lo, k_hi
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _bisect_right(a, n, q):
     """``np.searchsorted(a[:n], q, side="right")``."""
     lo, hi = 0, n
@@ -160,13 +176,9 @@ def step_main_road(
         nch = 0
         for i in range(nv):
             c = a + i
-            d = M[DIR, c]
-            ln = int(math.floor(M[Y, c] * d * inv_lane_width))
-            ln = min(max(ln, 0), n - 1)
-            if d < 0.0:
-                ln += n
+            ln = _lane_now(M, c, n, inv_lane_width)
             lane_now[i] = ln
-            s[i] = M[X, c] * d
+            s[i] = M[X, c] * M[DIR, c]
             changing[i] = ln != m_lane[c]
             e_lane[i] = ln
             e_s[i] = s[i]
@@ -185,9 +197,7 @@ def step_main_road(
                 q += 1
                 nch += 1
         if ego_in[k]:
-            ey = ego_y[k]
-            k_lo = max(int(math.floor(-(ey + ego_half_width) / lane_width)), 0)
-            k_hi = min(int(math.floor(-(ey - ego_half_width) / lane_width)), n - 1)
+            k_lo, k_hi = _ego_lanes(ego_y[k], ego_half_width, lane_width, n)
             for ln in range(k_lo, k_hi + 1):
                 e_lane[q] = ln
                 e_s[q] = ego_x[k]
@@ -454,11 +464,7 @@ def step_crossing_roads(
                         xv = M[X, c]
                         if not (xv > lo and xv < hi):
                             continue
-                        d = M[DIR, c]
-                        ln = int(math.floor(M[Y, c] * d * inv_lane_width))
-                        ln = min(max(ln, 0), n - 1)
-                        if d < 0.0:
-                            ln += n
+                        ln = _lane_now(M, c, n, inv_lane_width)
                         if copy == 1:
                             if ln == m_lane[c]:
                                 continue
@@ -468,15 +474,13 @@ def step_crossing_roads(
                         e_len[ne] = M[LEN, c]
                         e_v[ne] = M[V, c]
                         e_vmax[ne] = max(M[VDES, c], M[V, c])
-                        e_dir[ne] = d
+                        e_dir[ne] = M[DIR, c]
                         e_brake[ne] = YIELD_BRAKING
                         e_acc[ne] = COMFORT_ACC_MAX
                         ne += 1
                 ex = ego_x[k]
                 if ego_in[k] and ex > lo and ex < hi:
-                    ey = ego_y[k]
-                    k_lo = max(int(math.floor(-(ey + ego_half_width) / lane_width)), 0)
-                    k_hi = min(int(math.floor(-(ey - ego_half_width) / lane_width)), n - 1)
+                    k_lo, k_hi = _ego_lanes(ego_y[k], ego_half_width, lane_width, n)
                     for ln in range(k_lo, k_hi + 1):
                         e_lane[ne] = ln
                         e_x[ne] = ex
@@ -655,11 +659,7 @@ def stream_window(
             if xv < lo or xv > hi:
                 out[c] = True
                 continue
-            d = M[DIR, c]
-            ln = int(math.floor(M[Y, c] * d * inv_lane_width))
-            ln = min(max(ln, 0), n - 1)
-            if d < 0.0:
-                ln += n
+            ln = _lane_now(M, c, n, inv_lane_width)
             lt = m_lane[c]
             _window_stat(k * L + lt, xv, M[V, c], has, x_min, v_min, x_max, v_max)
             if ln != lt:
