@@ -157,6 +157,8 @@ def test_nan_action_raises_and_out_of_range_is_clipped():
         ({"observation_behind": -1.0}, "observation_behind"),
         ({"cost_weights": {"t_rt": 0.0}}, "t_rt"),
         ({"cost_weights": {"t_at": 0.0}}, "t_at"),
+        ({"cost_weights": {"b_lead": 0.0}}, "b_lead"),
+        ({"cost_weights": {"d_sg": -1.0}}, "d_sg"),
         ({"cost_weights": {"d_side_window": -2.0}}, "d_side_window"),
         ({"cost_weights": {"rho_rt": float("nan")}}, "rho_rt"),
     ],

@@ -8,7 +8,7 @@ import pytest
 
 import sb3_dsach  # noqa: F401  (registers multilane-v0)
 from sb3_dsach.envs.observation import BLOCKS
-from sb3_dsach.envs.rewards import cost_terms, huber, rectangles_overlap, reward_terms
+from sb3_dsach.envs.rewards import cost_terms, huber, rectangles_overlap, reward_terms, safe_gap
 
 W = 3.75
 LANE1_Y = -1.5 * W  # centre of the middle lane of the ego's direction
@@ -248,6 +248,18 @@ def test_pure_reward_and_cost_functions():
     assert cost_terms(*args, closing, v_along=np.array([12.0, 11.0]))["c_approach"] == 0.0  # nobody closed on
     assert cost_terms(*args, cw)["c_approach"] == 0.0  # without speeds the term is off
     assert cost_terms(*args, {**closing, "rho_at": 0.0}, v_along=np.array([9.5, 2.0]))["c_approach"] == 0.0
+    # c_safe_gap (off unless rho_sg > 0): the worst deficit against v t + v^2/(2 b_ego) - v_l^2/(2 b_lead) + s
+    sg = {**cw, "rho_at": 0.0, "rho_sg": 5.0, "d_sg": 10.0, "t_sg": 0.5, "b_ego": 1.5, "b_lead": 4.0, "s_sg": 2.0}
+    # ego 10 m/s: d_safe = 5 + 100/3 + 2 - v_l^2/8; gaps 5.2 (v_l 9.5: deficit 35.33 - 11.28 - 5.2) and 25.2 (v_l 2)
+    ct = cost_terms(*args, sg, v_along=np.array([9.5, 2.0]), look_ahead=80.0)
+    deficit = 5.0 + 100.0 / 3.0 + 2.0 - 9.5**2 / 8.0 - 5.2
+    assert ct["c_safe_gap"] == pytest.approx(5.0 * math.tanh(deficit / 10.0))
+    far = cost_terms(np.array([60.0]), np.zeros(1), np.full(1, 4.8), np.full(1, 2.0), 4.8, 2.0, 10.0, 5.0, 5.0, sg,
+                     v_along=np.array([0.0]), look_ahead=80.0)  # fmt: skip
+    assert far["c_safe_gap"] == 0.0  # a standing car 55.2 m ahead: the 40.3 m to stop fit
+    assert cost_terms(*args, sg, v_along=np.array([9.5, 2.0]), look_ahead=5.0)["c_safe_gap"] == 0.0  # not looked at
+    assert cost_terms(*args, {**sg, "rho_sg": 0.0}, v_along=np.array([9.5, 2.0]), look_ahead=80.0)["c_safe_gap"] == 0.0
+    assert safe_gap(10.0, np.array([10.0, -1.0]), sg) == pytest.approx([5 + 100 / 3 - 12.5 + 2, 5 + 100 / 3 + 2])
     # out of the lanes the boundary cost saturates
     ct = cost_terms(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), 4.8, 2.0, 10.0, -0.3, 11.0, cw)
     assert ct["c_b"] == 1.0 and ct["c_front"] == 0.0

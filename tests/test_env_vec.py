@@ -39,6 +39,7 @@ def _assert_same_info(batched: dict, single: dict, where: str) -> None:
 
 
 APPROACH = {**SHORT, "cost_weights": {"rho_at": 5.0}}  # the optional c_approach term on
+SAFE_GAP = {**SHORT, "cost_weights": {"rho_sg": 5.0}}  # the optional c_safe_gap term on
 
 
 JUNCTIONS = {**SHORT, "junctions": 2, "traffic_density_scale": 1.5, "first_junction_range": [20.0, 60.0], "junction_spacing": [60.0, 80.0]}  # fmt: skip
@@ -46,7 +47,10 @@ JUNCTIONS = {**SHORT, "junctions": 2, "traffic_density_scale": 1.5, "first_junct
 
 @pytest.mark.parametrize(
     "config,backend",
-    [(SHORT, "numba"), (JUNCTIONS, "numba"), (APPROACH, "numba"), (JUNCTIONS, "numpy"), (APPROACH, "numpy")],
+    [
+        (SHORT, "numba"), (JUNCTIONS, "numba"), (APPROACH, "numba"), (SAFE_GAP, "numba"),
+        (JUNCTIONS, "numpy"), (APPROACH, "numpy"), (SAFE_GAP, "numpy"),
+    ],  # fmt: skip
 )
 def test_each_scene_matches_the_single_env_with_its_seed(config, backend):
     n, seed, steps = 5, 321, 260
@@ -58,7 +62,7 @@ def test_each_scene_matches_the_single_env_with_its_seed(config, backend):
     np.testing.assert_array_equal(obs, ref)
     rng = np.random.default_rng(0)
     resets = 0
-    approach_steps = 0
+    approach_steps = safe_gap_steps = 0
     for t in range(steps):
         actions = _actions(rng, n)
         obs, rewards, dones, infos = venv.step(actions)
@@ -68,6 +72,7 @@ def test_each_scene_matches_the_single_env_with_its_seed(config, backend):
             assert dones[i] == (terminated or truncated), where
             _assert_same_info(infos[i], info, where)
             approach_steps += info["cost_terms"]["c_approach"] > 0.0
+            safe_gap_steps += info["cost_terms"]["c_safe_gap"] > 0.0
             assert abs(float(rewards[i]) - r) <= 1e-5, where
             if terminated or truncated:
                 resets += 1
@@ -77,6 +82,7 @@ def test_each_scene_matches_the_single_env_with_its_seed(config, backend):
             np.testing.assert_allclose(obs[i], o, atol=1e-6, rtol=0, err_msg=where)
     assert resets >= n * 3  # every scene went through auto-resets at different step phases
     assert (approach_steps > 0) == (config is APPROACH)  # the term is off by default and bites when on
+    assert (safe_gap_steps > 0) == (config is SAFE_GAP)
 
 
 def test_vec_env_api_attributes_methods_and_rendering():

@@ -61,6 +61,12 @@ COST_WEIGHTS: dict[str, float] = {
     "d_rear": 50.0,  # [m] c_rear looks this far behind
     "rho_at": 0.0,  # c_approach weight: closing on a vehicle ahead (not in the paper; 0: off, docs/environment.md)
     "t_at": 2.0,  # [s] c_approach time-to-collision scale
+    "rho_sg": 0.0,  # c_safe_gap weight: a gap too short to stop behind a braking leader (not in the paper; 0: off)
+    "d_sg": 10.0,  # [m] c_safe_gap deficit scale
+    "t_sg": 0.5,  # [s] c_safe_gap response time (the actuator needs 0.6 s to reach full braking)
+    "b_ego": 1.5,  # [m/s^2] c_safe_gap: the ego's braking (the actuator limit)
+    "b_lead": 4.0,  # [m/s^2] c_safe_gap: the leader's braking (traffic yields at up to 4 m/s^2)
+    "s_sg": 2.0,  # [m] c_safe_gap: the gap left at standstill
     "v_eps": 1.0,
     "collision_penalty": 100.0,
     "out_of_area_penalty": 400.0,
@@ -340,7 +346,7 @@ def validate_config(config: dict[str, Any]) -> None:
                 raise ValueError(f"config[{key!r}][{name!r}] must be > 0, got {value!r}")
             if key != "observation_scales" and value < 0 and name != "r_live":
                 raise ValueError(f"config[{key!r}][{name!r}] must be >= 0, got {value!r}")
-    for name in ("dt_ft", "d_st", "d_ss", "d_b", "v_eps", "t_rt", "t_at"):
+    for name in ("dt_ft", "d_st", "d_ss", "d_b", "v_eps", "t_rt", "t_at", "d_sg", "b_ego", "b_lead"):
         if config["cost_weights"][name] <= 0:
             raise ValueError(
                 f"config['cost_weights'][{name!r}] must be > 0, got {config['cost_weights'][name]!r}"

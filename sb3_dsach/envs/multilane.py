@@ -249,7 +249,7 @@ class MultiLaneEnv(AbstractEnv):
         rear = same_direction & (lane_offset == 0)
         cterms = cost_terms(
             x_e, y_e, ls, ws, self._ego_length, self._ego_width, u, d_left, d_right, self._cw,
-            side=side, rear=rear, v_along=vs * np.cos(h_rel),
+            side=side, rear=rear, v_along=vs * np.cos(h_rel), look_ahead=self._perception,
         )
         front_gap = cterms.pop("front_gap")
         cterms["collision"] = self._cw["collision_penalty"] if crashed else 0.0
@@ -262,6 +262,7 @@ class MultiLaneEnv(AbstractEnv):
             + cterms["collision"]
             + cterms["out_of_area"]
             + cterms["c_approach"]
+            + cterms["c_safe_gap"]
         )
         y_ref = g.lane_centre(self.ref_lane)
         o_ref = reference_errors(y, phi, u, y_ref, self.v_ref, self._previews)

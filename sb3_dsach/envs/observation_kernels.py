@@ -121,15 +121,20 @@ def scene_features(
     d_side,
     d_side_window,
     d_rear,
+    t_sg,
+    b_ego,
+    b_lead,
+    s_sg,
 ):
     """Per scene, from the vehicles near each ego (``BatchedTraffic.vehicles_near``, scene-sorted):
 
-    ``(crashed, o_sur, front_gap, x_front, y_min, ttc_rear, ttc_front)``: a collision; the
+    ``(crashed, o_sur, front_gap, x_front, y_min, ttc_rear, ttc_front, deficit)``: a collision; the
     ``N_SURROUNDING`` observation slots (by priority class, then nearest, ties in the given
     order); in the front area the smallest bumper gap and the nearest centre; the smallest
     lateral distance alongside in the adjacent lanes; the smallest time to collision of a
     vehicle closing from behind in the ego's lane, and of one the ego closes on in the front
-    area (inf where none).
+    area (inf where none); the largest safe-gap deficit ``rewards.safe_gap - gap`` of the
+    vehicles in the lane band ahead up to ``perception`` (-inf where none).
     """
     n = x.size
     crashed = np.zeros(n, np.bool_)
@@ -139,6 +144,7 @@ def scene_features(
     y_min = np.full(n, np.inf)
     ttc_rear = np.full(n, np.inf)
     ttc_front = np.full(n, np.inf)
+    deficit = np.full(n, -np.inf)
     nv = scene.size
     x_e = np.empty(nv)
     y_e = np.empty(nv)
@@ -193,6 +199,11 @@ def scene_features(
                 ttc_rear[k] = min(ttc_rear[k], gap_x / closing)
             if front and -closing > 0.0:
                 ttc_front[k] = min(ttc_front[k], gap_x / -closing)
+            if xq >= 0.0 and xq <= perception and abs(yq) <= d_side:
+                v_e = max(u[k], 0.0)
+                v_l = max(vs[q] * math.cos(h_rel), 0.0)
+                d_safe = v_e * t_sg + v_e * v_e / (2.0 * b_ego) - v_l * v_l / (2.0 * b_lead) + s_sg
+                deficit[k] = max(deficit[k], d_safe - gap_x)
         # surrounding_block: the candidates of this scene by key (stable), the first N_SURROUNDING
         if n_cand:
             cand = np.empty(n_cand, np.int64)
@@ -214,7 +225,7 @@ def scene_features(
                 o_sur[k, r, 6] = ws[q]
                 o_sur[k, r, 7] = 1.0
         i = b
-    return crashed, o_sur, front_gap, x_front, y_min, ttc_rear, ttc_front
+    return crashed, o_sur, front_gap, x_front, y_min, ttc_rear, ttc_front, deficit
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -238,6 +249,7 @@ def scene_outputs(
     y_min,
     ttc_rear,
     ttc_front,
+    deficit,
     o_sur,
     state,
     a_x,
@@ -262,20 +274,21 @@ def scene_outputs(
     (``observation.assemble``).
 
     ``cost_w``: v_eps, rho_ft, dt_ft, rho_fs, d_st, rho_ss, d_ss, rho_rt, t_rt, rho_at, t_at,
-    rho_b, d_b, collision_penalty, out_of_area_penalty; ``reward_w``: rho_y, rho_v, rho_phi,
-    rho_acc, rho_delta, rho_r, r_live. Returns ``(obs float32, costs (n, 10): c_front,
-    c_space_front, c_space_side, c_space, c_rear, c_approach, c_b, collision, out_of_area
-    penalty, cost; rewards (n, 5): r_trac, r_act, r_comf, r_live, reward; errors (n, 3): e_y,
+    rho_b, d_b, collision_penalty, out_of_area_penalty, rho_sg, d_sg; ``reward_w``: rho_y, rho_v,
+    rho_phi, rho_acc, rho_delta, rho_r, r_live. Returns ``(obs float32, costs (n, 11): c_front,
+    c_space_front, c_space_side, c_space, c_rear, c_approach, c_safe_gap, c_b, collision,
+    out_of_area penalty, cost; rewards (n, 5): r_trac, r_act, r_comf, r_live, reward; errors (n, 3): e_y,
     e_phi, e_v; out_of_area; arrived)``.
     """
     n = crashed.size
     v_eps, rho_ft, dt_ft, rho_fs, d_st, rho_ss, d_ss, rho_rt, t_rt, rho_at, t_at = cost_w[:11]
     rho_b, d_b, collision_penalty, out_penalty = cost_w[11], cost_w[12], cost_w[13], cost_w[14]
+    rho_sg, d_sg = cost_w[15], cost_w[16]
     rho_y, rho_v, rho_phi, rho_acc, rho_delta, rho_r, r_live = reward_w[:7]
     n_obs = scale.size
     n_prev = previews.size
     obs = np.empty((n, n_obs), np.float32)
-    costs = np.empty((n, 10))
+    costs = np.empty((n, 11))
     rewards = np.empty((n, 5))
     errors = np.empty((n, 3))
     out_of_area = np.empty(n, np.bool_)
@@ -294,6 +307,9 @@ def scene_outputs(
         c_space_side = _bounded(rho_ss, y_min[k], d_ss)
         c_rear = _bounded(rho_rt, ttc_rear[k], t_rt)
         c_approach = _bounded(rho_at, ttc_front[k], t_at) if rho_at > 0.0 else 0.0
+        c_safe_gap = 0.0
+        if rho_sg > 0.0 and math.isfinite(deficit[k]):
+            c_safe_gap = rho_sg * math.tanh(max(deficit[k], 0.0) / d_sg)
         g_b = max(min(d_left, d_right) - 0.5 * ego_width, 0.0)
         c_b = rho_b * (1.0 - math.tanh(g_b / d_b))
         c_space = c_space_front + c_space_side
@@ -305,10 +321,11 @@ def scene_outputs(
         costs[k, 3] = c_space
         costs[k, 4] = c_rear
         costs[k, 5] = c_approach
-        costs[k, 6] = c_b
-        costs[k, 7] = collision
-        costs[k, 8] = out_pen
-        costs[k, 9] = c_front + c_space + c_rear + c_b + collision + out_pen + c_approach
+        costs[k, 6] = c_safe_gap
+        costs[k, 7] = c_b
+        costs[k, 8] = collision
+        costs[k, 9] = out_pen
+        costs[k, 10] = c_front + c_space + c_rear + c_b + collision + out_pen + c_approach + c_safe_gap
         # reward and reference errors
         y_ref = -(ref_lane[k] + 0.5) * lane_width
         e_y = y - y_ref

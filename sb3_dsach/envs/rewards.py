@@ -15,6 +15,7 @@ Cost (per step, >= 0): positions of the other vehicles in the ego frame, bumper 
             + rho_ss (1 - tanh(|y| / d_ss))                         A_side (below)
     c_rear  = rho_rt (1 - tanh(TTC / t_rt))                         nearest closing follower in the lane, within d_rear
     c_approach = rho_at (1 - tanh(TTC_f / t_at))                    the front area's vehicle the ego closes on fastest
+    c_safe_gap = rho_sg tanh(max(D_sg, 0) / d_sg)                   the worst safe-gap deficit in the lane ahead
     c_b     = rho_b  (1 - tanh(g_b / d_b))
 
 - ``c_front`` measures the bumper gap (a time headway that still bites at low speed), the
@@ -29,6 +30,15 @@ Cost (per step, >= 0): positions of the other vehicles in the ego frame, bumper 
   ``c_approach`` is not in the paper and is off by default (``rho_at`` = 0): ``c_front`` scores
   the time headway only, so closing fast on a slower leader costs nothing until the gap is
   under about one headway, later than a -1.5 m/s^2 brake can still stop the closing.
+- ``D_sg`` = max over the vehicles ahead in the ego's lane band (``0 <= x <= perception``,
+  ``|y| <= d_side``) of ``d_safe - gap_x``, with the safe gap of a braking leader
+  (the longitudinal safe distance of Responsibility-Sensitive Safety, Shalev-Shwartz et al. 2017)
+  ``d_safe = v t_sg + v^2 / (2 b_ego) - v_l^2 / (2 b_lead) + s_sg`` (``v = max(v_x, 0)``, ``v_l``
+  the vehicle's speed along the ego's heading, >= 0): the gap the ego needs to stop behind a
+  leader that brakes at ``b_lead`` when the ego brakes at ``b_ego`` after ``t_sg``. The ego brakes
+  at most 1.5 m/s^2 and traffic at up to 4-6 m/s^2, so a time headway that ``c_front`` finds
+  free (2 s) is not safe behind a leader that stops. A driver that keeps the gap pays 0.
+  ``c_safe_gap`` is not in the paper and is off by default (``rho_sg`` = 0).
 - ``g_b = max(min(d_left, d_right) - W_ego / 2, 0)`` is the clearance between the ego's
   body and the nearer road edge (the centre line or the right edge): a centred ego in any
   lane pays ``c_b`` < 0.01 with ``d_b`` = 0.3 m (docs/environment.md, "Cost").
@@ -83,6 +93,20 @@ def reward_terms(
     }
 
 
+def safe_gap(v_x: float, v_lead: np.ndarray, weights: Mapping[str, float]) -> np.ndarray:
+    """``d_safe = v t_sg + v^2 / (2 b_ego) - v_l^2 / (2 b_lead) + s_sg`` (``v``, ``v_l`` clipped at 0):
+    the bumper gap in which the ego, braking at ``b_ego`` after ``t_sg``, stops behind a leader
+    braking at ``b_lead`` (RSS's longitudinal safe distance without the response-time acceleration)."""
+    v = max(v_x, 0.0)
+    v_l = np.maximum(v_lead, 0.0)
+    return (
+        v * weights["t_sg"]
+        + v * v / (2.0 * weights["b_ego"])
+        - v_l * v_l / (2.0 * weights["b_lead"])
+        + weights["s_sg"]
+    )
+
+
 def cost_terms(
     x_e: np.ndarray,
     y_e: np.ndarray,
@@ -97,19 +121,21 @@ def cost_terms(
     side: np.ndarray | None = None,
     rear: np.ndarray | None = None,
     v_along: np.ndarray | None = None,
+    look_ahead: float = 0.0,
 ) -> dict[str, float]:
     """Safety cost terms (without the collision / out-of-area penalties).
 
     ``side`` marks the vehicles that may belong to ``A_side`` (same direction, adjacent
     lane); None: every vehicle may. ``rear`` marks the same-direction vehicles in the
     ego's lane behind it; ``v_along`` are the speeds of all vehicles along the ego's heading;
-    None: no ``c_rear`` and no ``c_approach``.
+    None: no ``c_rear``, ``c_approach`` and ``c_safe_gap``. ``look_ahead`` is how far ahead
+    ``c_safe_gap`` looks (the env passes its ``perception_distance``).
 
     Returns ``c_front``, ``c_space_front``, ``c_space_side``, ``c_space`` (their sum),
-    ``c_rear``, ``c_approach``, ``c_b`` and ``front_gap`` (smallest front bumper gap in the front
+    ``c_rear``, ``c_approach``, ``c_safe_gap``, ``c_b`` and ``front_gap`` (smallest front bumper gap in the front
     area, inf if none).
     """
-    c_front = c_space_front = c_space_side = c_rear = c_approach = 0.0
+    c_front = c_space_front = c_space_side = c_rear = c_approach = c_safe_gap = 0.0
     front_gap = math.inf
     if x_e.size:
         half_l = 0.5 * (ego_length + length)
@@ -127,6 +153,11 @@ def cost_terms(
                 if _any(approaching):
                     ttc_f = float((gap_x[front][approaching] / closing[approaching]).min())
                     c_approach = weights["rho_at"] * (1.0 - math.tanh(ttc_f / weights["t_at"]))
+        if v_along is not None and weights.get("rho_sg", 0.0) > 0.0:  # optional, off when absent
+            lane_ahead = (x_e >= 0.0) & (x_e <= look_ahead) & (np.abs(y_e) <= weights["d_side"])
+            if _any(lane_ahead):
+                deficit = float((safe_gap(v_x, v_along[lane_ahead], weights) - gap_x[lane_ahead]).max())
+                c_safe_gap = weights["rho_sg"] * math.tanh(max(deficit, 0.0) / weights["d_sg"])
         alongside = np.abs(x_e) < half_l + weights["d_side_window"]
         if side is not None:
             alongside &= side
@@ -150,6 +181,7 @@ def cost_terms(
         "c_space": c_space_front + c_space_side,
         "c_rear": c_rear,
         "c_approach": c_approach,
+        "c_safe_gap": c_safe_gap,
         "c_b": c_b,
         "front_gap": front_gap,
     }

@@ -57,6 +57,7 @@ _COST_KEYS = (
     "c_space",
     "c_rear",
     "c_approach",
+    "c_safe_gap",
     "c_b",
     "collision",
     "out_of_area",
@@ -64,7 +65,7 @@ _COST_KEYS = (
 _REWARD_KEYS = ("r_trac", "r_act", "r_comf", "r_live", "reward")
 # the weights scene_outputs takes, in its order
 _COST_WEIGHT_KEYS = ("v_eps", "rho_ft", "dt_ft", "rho_fs", "d_st", "rho_ss", "d_ss", "rho_rt", "t_rt", "rho_at", "t_at",
-                     "rho_b", "d_b", "collision_penalty", "out_of_area_penalty")  # fmt: skip
+                     "rho_b", "d_b", "collision_penalty", "out_of_area_penalty", "rho_sg", "d_sg")  # fmt: skip
 _REWARD_WEIGHT_KEYS = ("rho_y", "rho_v", "rho_phi", "rho_acc", "rho_delta", "rho_r", "r_live")
 
 
@@ -349,7 +350,13 @@ class MultiLaneVecEnv(VecEnv):
         with np.errstate(divide="ignore", invalid="ignore"):
             ttc = segment_min(gap_x[approaching] / closing[approaching], scene[approaching], n)
             ttc_f = segment_min(gap_x[ahead] / closing_f[ahead], scene[ahead], n)
-        return crashed, o_sur, front_gap, x_front, y_min, ttc, ttc_f
+        # the largest safe-gap deficit in the lane band ahead (rewards.safe_gap)
+        lane_ahead = (x_e >= 0.0) & (x_e <= self._perception) & (np.abs(y_e) <= cw["d_side"])
+        v = np.maximum(u, 0.0)[scene[lane_ahead]]
+        v_l = np.maximum(vs[lane_ahead] * np.cos(h_rel[lane_ahead]), 0.0)
+        d_safe = v * cw["t_sg"] + v * v / (2.0 * cw["b_ego"]) - v_l * v_l / (2.0 * cw["b_lead"]) + cw["s_sg"]
+        deficit = -segment_min(-(d_safe - gap_x[lane_ahead]), scene[lane_ahead], n)
+        return crashed, o_sur, front_gap, x_front, y_min, ttc, ttc_f, deficit
 
     def _evaluate(self, d_a_x: np.ndarray, d_delta: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[dict]]:
         """Observations, rewards and infos of all scenes (``MultiLaneEnv._evaluate`` as arrays)."""
@@ -360,13 +367,13 @@ class MultiLaneVecEnv(VecEnv):
         ego_lane = self._ego_lane(y)
         if self.backend == "numba":
             near = self.traffic.vehicles_near_compiled(x, self._radius)
-            crashed, o_sur, front_gap, x_front, y_min, ttc, ttc_f = scene_features(
+            crashed, o_sur, front_gap, x_front, y_min, ttc, ttc_f, deficit = scene_features(
                 *near, x, y, phi, np.cos(phi), np.sin(phi), u, ego_lane, el, ew, self._half_width,
                 self._lane_width, self._perception, self._obs_behind, cw["d_front"], cw["d_side"],
-                cw["d_side_window"], cw["d_rear"],
+                cw["d_side_window"], cw["d_rear"], cw["t_sg"], cw["b_ego"], cw["b_lead"], cw["s_sg"],
             )  # fmt: skip
             obs, costs, rewards, errors, out_of_area, arrived = scene_outputs(
-                crashed, front_gap, x_front, y_min, ttc, ttc_f, o_sur, self.state, self.a_x, self.delta,
+                crashed, front_gap, x_front, y_min, ttc, ttc_f, deficit, o_sur, self.state, self.a_x, self.delta,
                 self.a_x_prev, self.delta_prev, d_a_x, d_delta, self.v_ref, self.ref_lane, self._x_end,
                 self._half_width, self._lane_width, ew, self._previews, self._scale,
                 np.array([cw[key] for key in _COST_WEIGHT_KEYS]), np.array([self._rw[key] for key in _REWARD_WEIGHT_KEYS]),
@@ -378,6 +385,7 @@ class MultiLaneVecEnv(VecEnv):
                 c_space,
                 c_rear,
                 c_approach,
+                c_safe_gap,
                 c_b,
                 collision,
                 out_pen,
@@ -387,11 +395,11 @@ class MultiLaneVecEnv(VecEnv):
             e_y, e_phi, e_v = errors.T
             return self._finish(
                 obs, reward, crashed, out_of_area, arrived, front_gap, ego_lane, e_y, e_phi, e_v,
-                (c_front, c_space_front, c_space_side, c_space, c_rear, c_approach, c_b, collision, out_pen), cost,
+                (c_front, c_space_front, c_space_side, c_space, c_rear, c_approach, c_safe_gap, c_b, collision, out_pen), cost,
                 (r_trac, r_act, r_comf, r_live_a, reward),
             )  # fmt: skip
         else:
-            crashed, o_sur, front_gap, x_front, y_min, ttc, ttc_f = self._scene_features_numpy(
+            crashed, o_sur, front_gap, x_front, y_min, ttc, ttc_f, deficit = self._scene_features_numpy(
                 self.traffic.vehicles_near(x, self._radius), x, y, phi, u, ego_lane
             )
         d_left, d_right = -y, y + self._half_width
@@ -415,12 +423,17 @@ class MultiLaneVecEnv(VecEnv):
                 c_approach = np.where(
                     np.isfinite(ttc_f), cw["rho_at"] * (1.0 - np.tanh(ttc_f / cw["t_at"])), 0.0
                 )
+        c_safe_gap = np.zeros(n)
+        if cw["rho_sg"] > 0.0:
+            c_safe_gap = np.where(
+                np.isfinite(deficit), cw["rho_sg"] * np.tanh(np.maximum(deficit, 0.0) / cw["d_sg"]), 0.0
+            )
         g_b = np.maximum(np.minimum(d_left, d_right) - 0.5 * ew, 0.0)
         c_b = cw["rho_b"] * (1.0 - np.tanh(g_b / cw["d_b"]))
         c_space = c_space_front + c_space_side
         collision = np.where(crashed, cw["collision_penalty"], 0.0)
         out_pen = np.where(out_of_area, cw["out_of_area_penalty"], 0.0)
-        cost = c_front + c_space + c_rear + c_b + collision + out_pen + c_approach
+        cost = c_front + c_space + c_rear + c_b + collision + out_pen + c_approach + c_safe_gap
         # reward (rewards.reward_terms) and reference errors (observation.reference_errors)
         y_ref = -(self.ref_lane + 0.5) * self._lane_width  # RoadGeometry.lane_centre (ego direction)
         e_y = y - y_ref
@@ -456,7 +469,7 @@ class MultiLaneVecEnv(VecEnv):
         obs = vec.astype(np.float32)
         return self._finish(
             obs, reward, crashed, out_of_area, arrived, front_gap, ego_lane, e_y, e_phi, e_v,
-            (c_front, c_space_front, c_space_side, c_space, c_rear, c_approach, c_b, collision, out_pen), cost,
+            (c_front, c_space_front, c_space_side, c_space, c_rear, c_approach, c_safe_gap, c_b, collision, out_pen), cost,
             (r_trac, r_act, r_comf, np.full(n, r_live), reward),
         )  # fmt: skip
 

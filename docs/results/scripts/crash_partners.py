@@ -1,6 +1,6 @@
 """What each collision of a model hits: the other vehicle's kind and where it was.
 
-    python docs/results/scripts/crash_partners.py MODEL.zip [--episodes 50] [--seed-base 11000000]
+    python docs/results/scripts/crash_partners.py MODEL.zip [--episodes 50] [--seed-base 11000000] [--long-route]
 
 Replays the evaluation (deterministic policy, reference selection as ``evaluate``; the same
 episodes as its steps.csv) and, at each crash, takes the traffic vehicle that the collision
@@ -60,9 +60,10 @@ def main() -> None:
     parser.add_argument("model")
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--seed-base", type=int, default=11_000_000)
+    parser.add_argument("--long-route", action="store_true", help="the 12 km routes of evaluate --long-route")
     args = parser.parse_args()
     model = load_model(args.model)
-    env = make_env("multilane-v0", evaluation_config())
+    env = make_env("multilane-v0", evaluation_config(long_route=args.long_route))
     selector = ReferenceSelector(model, 10, 0.01, None)
     crashes = []
 
