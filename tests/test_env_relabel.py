@@ -55,7 +55,6 @@ def test_relabel_safe_gap_adds_the_term_to_the_stored_costs():
         buffer.add(obs[None], next_obs[None], action[None], np.zeros(1), np.zeros(1), [info])
     stored = buffer.costs[: len(records), 0].copy()
     added = relabel_safe_gap(buffer, config)
-    paid = np.array([r[3]["cost_terms"]["c_safe_gap"] for r in records])
     from_obs = safe_gap_cost_from_observations(np.stack([r[2] for r in records]), config)
     np.testing.assert_allclose(buffer.costs[: len(records), 0], stored + from_obs, atol=1e-4)
     np.testing.assert_allclose(added[: len(records), 0], from_obs, atol=1e-6)
