@@ -1,7 +1,7 @@
 #!/bin/bash
 # eval_model.sh MODEL OUTDIR : validation (short + long route), then held-out (short + long route)
 set -x
-M=$1; O=$2; mkdir -p $O
+M=$(realpath "$1"); O=$(realpath -m "$2"); mkdir -p "$O"
 cd "$(dirname "$0")/../../.."
 export OMP_NUM_THREADS=1
 P=${PYTHON:-.venv/bin/python}
