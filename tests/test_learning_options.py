@@ -193,3 +193,20 @@ def test_tuned_entry_is_the_paper_entry_with_the_fixes_and_is_found_by_name():
     assert (buf.priority_indicator, buf.priority_exponent, buf.type_share_exponent) == ("abs_td", 0.6, 0.9)
     assert (model.cost_budget, model.normalize_cost, model.target_update_schedule) == (0.1, True, "critic")
     assert model.actor_importance_weights is True and model.harmonic_rho == 0.9 and model.policy_delay == 2
+
+
+def test_safe_gap_entry_is_the_tuned_entry_with_the_env_cost_term_on():
+    import yaml
+
+    from sb3_dsach.workflow.training import prepare_hyperparams, read_hyperparams, resolve_conf_file
+    from sb3_dsach.zoo_configs import conf_file
+
+    tuned = yaml.safe_load(conf_file("dsach_tuned").read_text())["multilane-v0"]
+    safe_gap = yaml.safe_load(conf_file("dsach_safe_gap").read_text())["multilane-v0"]
+    changed = {key for key in tuned.keys() | safe_gap.keys() if tuned.get(key, "absent") != safe_gap.get(key, "absent")}
+    assert changed == {"env_kwargs"}
+    setup = prepare_hyperparams(read_hyperparams(resolve_conf_file("dsach_safe_gap"), "multilane-v0"))
+    assert setup.env_kwargs == {"config": {"cost_weights": {"rho_sg": 5.0}}}
+    env = gym.make("multilane-v0", **setup.env_kwargs)
+    assert env.unwrapped.config["cost_weights"]["rho_sg"] == 5.0
+    assert "c_safe_gap" in env.reset(seed=0)[1]["cost_terms"]

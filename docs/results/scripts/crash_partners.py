@@ -6,8 +6,10 @@ Replays the evaluation (deterministic policy, reference selection as ``evaluate`
 episodes as its steps.csv) and, at each crash, takes the traffic vehicle that the collision
 test overlaps (``Traffic.vehicles``, ``rewards.rectangles_overlap``): its kind (same direction,
 oncoming, crossing), its position in the ego's frame (ahead / behind / beside), its speed
-against the ego's, and whether it was changing lanes (heading off the road axis). Prints one
-JSON line per crash and a summary.
+against the ego's, and whether it was changing lanes (heading off the road axis); and the mean
+``c_safe_gap`` (docs/environment.md, scored with ``rho_sg`` 5, which does not change the
+episodes) over the 3 s before the crash: a gap too short to stop in. Prints one JSON line per
+crash and a summary.
 """
 
 import argparse
@@ -63,19 +65,39 @@ def main() -> None:
     parser.add_argument("--long-route", action="store_true", help="the 12 km routes of evaluate --long-route")
     args = parser.parse_args()
     model = load_model(args.model)
-    env = make_env("multilane-v0", evaluation_config(long_route=args.long_route))
+    # c_safe_gap on (it does not change the dynamics): was the ego tailgating before the crash?
+    config = evaluation_config(long_route=args.long_route, overrides={"cost_weights": {"rho_sg": 5.0}})
+    env = make_env("multilane-v0", config)
     selector = ReferenceSelector(model, 10, 0.01, None)
     crashes = []
+    recent: list[float] = []
+    step = env.step
+
+    def scored_step(action):
+        out = step(action)
+        recent.append(out[4]["cost_terms"]["c_safe_gap"])
+        del recent[:-30]
+        return out
+
+    env.step = scored_step
 
     def on_step(record):
         if record["crashed"]:
             crashes.append({"seed": record["seed"], "x": record["x"], **partner(env)})
+            # the last 3 s (30 steps) before the crash step
+            crashes[-1]["safe_gap_cost_3s_before"] = float(sum(recent[:-1]) / max(len(recent) - 1, 1))
             print(json.dumps(crashes[-1]))
 
     for episode, seed in enumerate(held_out_seeds(args.episodes, args.seed_base)):
+        recent.clear()
         rollout_episode(env, model, seed, episode, selector, None, on_step)
     summary = Counter((c["kind"], c["where"], c["partner_changing_lane"]) for c in crashes)
-    print(json.dumps({"crashes": len(crashes), "by (kind, where, partner changing lane)": {str(k): v for k, v in summary.items()}}))
+    tailgating = sum(c["safe_gap_cost_3s_before"] > 0.5 for c in crashes)
+    print(json.dumps({
+        "crashes": len(crashes),
+        "by (kind, where, partner changing lane)": {str(k): v for k, v in summary.items()},
+        "mean c_safe_gap > 0.5 in the 3 s before": tailgating,
+    }))  # fmt: skip
 
 
 if __name__ == "__main__":
