@@ -1,5 +1,5 @@
 """The safe-gap fine-tune against the run that went on without the term: collisions per 1000 km
-on the long routes, and the c_safe_gap the policies pay (docs/results.md, "The safe-gap cost").
+on the long routes, and the c_safe_gap the policies pay, at both checkpoints of the fine-tune (docs/results.md, "The safe-gap cost").
 
     python docs/results/scripts/plot_safe_gap_finetune.py    # -> docs/images/safe_gap_finetune.png
 """
@@ -16,6 +16,8 @@ ROOT = Path(__file__).resolve().parents[3]
 R = ROOT / "docs" / "results"
 ARMS = [
     ("start: tuned, 3.2e6", None, R / "full_budget_tuned/long_route_metrics_3.2e6.json", R / "finetune_safe_gap/val_safe_gap_start_3.2e6.json"),
+    ("tuned, 3.6e6", R / "finetune_safe_gap/at_3.6e6/tuned_val_long_metrics.json", None, R / "finetune_safe_gap/at_3.6e6/tuned_val_safe_gap.json"),
+    ("safe gap, 3.6e6", R / "finetune_safe_gap/at_3.6e6/safe_gap_val_long_metrics.json", None, R / "finetune_safe_gap/at_3.6e6/safe_gap_val_safe_gap.json"),
     ("tuned, 4e6", R / "full_budget_tuned/validation_4e6/val_long_metrics.json", R / "full_budget_tuned/long_route_metrics_4e6.json", R / "full_budget_tuned/validation_4e6/val_safe_gap.json"),
     ("safe gap, 4e6", R / "finetune_safe_gap/val_long_metrics.json", R / "finetune_safe_gap/long_route_metrics.json", R / "finetune_safe_gap/val_safe_gap.json"),
     ("rule-based driver", None, None, R / "finetune_safe_gap/val_safe_gap_scripted_idm.json"),
@@ -23,17 +25,17 @@ ARMS = [
 
 
 def main() -> None:
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(14, 4.5))
     labels = [a[0] for a in ARMS]
     xs = range(len(ARMS))
     for offset, index, name, color in ((-0.2, 1, "validation long route", "tab:blue"), (0.2, 2, "held-out long route", "tab:orange")):
         values = [json.loads(a[index].read_text())["collisions_per_1000km"] if a[index] else None for a in ARMS]
         for x, v in zip(xs, values):
             if v is not None:
-                ax1.bar(x + offset, v, width=0.4, color=color, label=name if x == 1 else None)
+                ax1.bar(x + offset, v, width=0.4, color=color, label=name if x == 3 else None)
                 ax1.text(x + offset, v + 3, f"{v:.0f}", ha="center", fontsize=8)
-    ax1.text(3, 5, "0 in 600 km\n(benchmarks/\njunction_traffic.py)", ha="center", fontsize=8)
-    ax1.set_xticks(list(xs), labels, fontsize=8)
+    ax1.text(len(ARMS) - 1, 5, "0 in 600 km\n(benchmarks/\njunction_traffic.py)", ha="center", fontsize=8)
+    ax1.set_xticks(list(xs), labels, fontsize=7, rotation=20)
     ax1.set_ylabel("collisions per 1000 km (50 routes of 12 km)")
     ax1.set_title("collisions on the long routes")
     ax1.legend(fontsize=8)
@@ -41,7 +43,7 @@ def main() -> None:
     ax2.bar(xs, [p["mean_c_safe_gap_per_step"] for p in paid], color="tab:green")
     for x, p in zip(xs, paid):
         ax2.text(x, p["mean_c_safe_gap_per_step"] + 0.02, f"{p['share_of_steps_above_0']:.0%} of steps", ha="center", fontsize=8)
-    ax2.set_xticks(list(xs), labels, fontsize=8)
+    ax2.set_xticks(list(xs), labels, fontsize=7, rotation=20)
     ax2.set_ylabel("mean c_safe_gap per step (rho_sg 5)")
     ax2.set_title("gap too short to stop in (20 validation scenarios)")
     fig.tight_layout()
