@@ -224,6 +224,7 @@ def test_pure_reward_and_cost_functions():
         "d_b": 0.3,
         "d_side_window": 2.0,
         "v_eps": 1.0,
+        "rho_sg": 0.0,
     }
     # the worst vehicle counts; vehicles outside the front area do not
     ct = cost_terms(

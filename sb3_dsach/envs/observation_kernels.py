@@ -194,14 +194,15 @@ def scene_features(
                 x_front[k] = min(x_front[k], xq)
             if same_direction and abs(lane_offset) == 1 and abs(xq) < half_l + d_side_window:
                 y_min[k] = min(y_min[k], abs(yq))
-            closing = vs[q] * math.cos(h_rel) - u[k]
+            v_along = vs[q] * math.cos(h_rel)  # speed along the ego's heading
+            closing = v_along - u[k]
             if same_direction and lane_offset == 0 and xq < 0.0 and xq >= -d_rear and closing > 0.0:
                 ttc_rear[k] = min(ttc_rear[k], gap_x / closing)
             if front and -closing > 0.0:
                 ttc_front[k] = min(ttc_front[k], gap_x / -closing)
             if xq >= 0.0 and xq <= perception and abs(yq) <= d_side:
                 v_e = max(u[k], 0.0)
-                v_l = max(vs[q] * math.cos(h_rel), 0.0)
+                v_l = max(v_along, 0.0)
                 d_safe = v_e * t_sg + v_e * v_e / (2.0 * b_ego) - v_l * v_l / (2.0 * b_lead) + s_sg
                 deficit[k] = max(deficit[k], d_safe - gap_x)
         # surrounding_block: the candidates of this scene by key (stable), the first N_SURROUNDING

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from sb3_dsach.envs.observation import BLOCKS, N_SURROUNDING, SUR_FEATURES, observation_scale_vector
+from sb3_dsach.envs.rewards import safe_gap
 
 
 def safe_gap_cost_from_observations(obs: np.ndarray, config: Mapping[str, Any]) -> np.ndarray:
@@ -32,7 +33,7 @@ def safe_gap_cost_from_observations(obs: np.ndarray, config: Mapping[str, Any]) 
         raise ValueError(f"observations must have 93 entries in the last axis, got shape {obs.shape}")
     cw = config["cost_weights"]
     raw = obs / observation_scale_vector(config["observation_scales"])
-    v = np.maximum(raw[..., BLOCKS["o_ego"]], 0.0)[..., None]
+    v_x = raw[..., BLOCKS["o_ego"], None]
     sur = raw[..., BLOCKS["o_sur"] :].reshape(*raw.shape[:-1], N_SURROUNDING, SUR_FEATURES)
     x, y, cos_h, speed, length, mask = (
         sur[..., 0],
@@ -43,8 +44,7 @@ def safe_gap_cost_from_observations(obs: np.ndarray, config: Mapping[str, Any]) 
         sur[..., 7],
     )
     gap = np.maximum(np.abs(x) - 0.5 * (config["ego_length"] + length), 0.0)
-    v_l = np.maximum(speed * cos_h, 0.0)
-    d_safe = v * cw["t_sg"] + v * v / (2.0 * cw["b_ego"]) - v_l * v_l / (2.0 * cw["b_lead"]) + cw["s_sg"]
+    d_safe = safe_gap(v_x, speed * cos_h, cw)
     in_band = (mask > 0.5) & (x >= 0.0) & (x <= config["perception_distance"]) & (np.abs(y) <= cw["d_side"])
     deficit = np.where(in_band, d_safe - gap, -np.inf).max(axis=-1)
     return cw["rho_sg"] * np.tanh(np.maximum(deficit, 0.0) / cw["d_sg"])

@@ -93,11 +93,12 @@ def reward_terms(
     }
 
 
-def safe_gap(v_x: float, v_lead: np.ndarray, weights: Mapping[str, float]) -> np.ndarray:
+def safe_gap(v_x: float | np.ndarray, v_lead: np.ndarray, weights: Mapping[str, float]) -> np.ndarray:
     """``d_safe = v t_sg + v^2 / (2 b_ego) - v_l^2 / (2 b_lead) + s_sg`` (``v``, ``v_l`` clipped at 0):
     the bumper gap in which the ego, braking at ``b_ego`` after ``t_sg``, stops behind a leader
-    braking at ``b_lead`` (RSS's longitudinal safe distance without the response-time acceleration)."""
-    v = max(v_x, 0.0)
+    braking at ``b_lead`` (RSS's longitudinal safe distance without the response-time acceleration).
+    ``v_x`` and ``v_lead`` broadcast (the batched env and the replay relabelling pass arrays)."""
+    v = np.maximum(v_x, 0.0)
     v_l = np.maximum(v_lead, 0.0)
     return (
         v * weights["t_sg"]
@@ -153,7 +154,7 @@ def cost_terms(
                 if _any(approaching):
                     ttc_f = float((gap_x[front][approaching] / closing[approaching]).min())
                     c_approach = weights["rho_at"] * (1.0 - math.tanh(ttc_f / weights["t_at"]))
-        if v_along is not None and weights.get("rho_sg", 0.0) > 0.0:  # optional, off when absent
+        if v_along is not None and weights["rho_sg"] > 0.0:
             lane_ahead = (x_e >= 0.0) & (x_e <= look_ahead) & (np.abs(y_e) <= weights["d_side"])
             if _any(lane_ahead):
                 deficit = float((safe_gap(v_x, v_along[lane_ahead], weights) - gap_x[lane_ahead]).max())

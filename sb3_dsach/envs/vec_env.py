@@ -44,7 +44,7 @@ from sb3_dsach.envs.dynamics import (
 from sb3_dsach.envs.multilane import MultiLaneEnv
 from sb3_dsach.envs.observation import N_SURROUNDING, OBS_SIZE, SUR_FEATURES, slot_priority
 from sb3_dsach.envs.observation_kernels import scene_features, scene_outputs
-from sb3_dsach.envs.rewards import rectangles_overlap
+from sb3_dsach.envs.rewards import rectangles_overlap, safe_gap
 
 _TWO_PI = 2.0 * math.pi
 _EVENTS = ("collision", "out_of_area", "braking", "normal")
@@ -343,7 +343,8 @@ class MultiLaneVecEnv(VecEnv):
         y_min = segment_min(np.abs(y_e[alongside]), scene[alongside], n)
         rear = same_direction & (lane_offset == 0)
         behind = rear & (x_e < 0.0) & (x_e >= -cw["d_rear"])
-        closing = vs * np.cos(h_rel) - u[scene]
+        v_along = vs * np.cos(h_rel)  # speeds along the ego's heading
+        closing = v_along - u[scene]
         approaching = behind & (closing > 0.0)
         closing_f = -closing  # the ego's speed minus the vehicle's along the ego's heading (exact negation)
         ahead = front & (closing_f > 0.0)
@@ -352,9 +353,7 @@ class MultiLaneVecEnv(VecEnv):
             ttc_f = segment_min(gap_x[ahead] / closing_f[ahead], scene[ahead], n)
         # the largest safe-gap deficit in the lane band ahead (rewards.safe_gap)
         lane_ahead = (x_e >= 0.0) & (x_e <= self._perception) & (np.abs(y_e) <= cw["d_side"])
-        v = np.maximum(u, 0.0)[scene[lane_ahead]]
-        v_l = np.maximum(vs[lane_ahead] * np.cos(h_rel[lane_ahead]), 0.0)
-        d_safe = v * cw["t_sg"] + v * v / (2.0 * cw["b_ego"]) - v_l * v_l / (2.0 * cw["b_lead"]) + cw["s_sg"]
+        d_safe = safe_gap(u[scene[lane_ahead]], v_along[lane_ahead], cw)
         deficit = -segment_min(-(d_safe - gap_x[lane_ahead]), scene[lane_ahead], n)
         return crashed, o_sur, front_gap, x_front, y_min, ttc, ttc_f, deficit
 
