@@ -13,6 +13,7 @@ from stable_baselines3 import SAC
 from sb3_dsach.workflow.checkpoint import (
     AtomicCheckpointCallback,
     CheckpointError,
+    copy_checkpoint,
     find_latest_checkpoint,
     list_checkpoints,
     load_checkpoint,
@@ -297,3 +298,44 @@ def test_run_lock_is_exclusive_and_dies_with_its_process(tmp_path):
         holder.kill()
         holder.wait()
     RunLock(tmp_path).release()  # a killed holder leaves no stale lock
+
+
+def test_copy_checkpoint_branches_a_run_and_can_edit_its_buffer(trained, tmp_path):
+    model, directory = trained
+    info = find_latest_checkpoint(directory)
+    plain = copy_checkpoint(info.manifest_path, tmp_path / "plain", extra={"branch": "a"})
+    assert plain.timesteps == 120 and plain.extra == {**info.extra, "branch": "a"}
+    original = load_checkpoint(info, SAC, device="cpu")
+    _assert_same_buffer(original.replay_buffer, load_checkpoint(plain, SAC, device="cpu").replay_buffer)
+
+    def shift(buffer):
+        buffer.rewards[: buffer.pos] += 1.0
+
+    edited = copy_checkpoint(info.manifest_path, tmp_path / "edited", transform_buffer=shift)
+    loaded = load_checkpoint(edited, SAC, env=model.get_env(), device="cpu")
+    np.testing.assert_array_equal(
+        loaded.replay_buffer.rewards[:120], original.replay_buffer.rewards[:120] + 1.0
+    )
+    assert (loaded.replay_buffer.rewards[120:] == 0).all()  # unused rows stay as allocated
+    for (name, tensor), (_, restored) in zip(
+        original.policy.state_dict().items(), loaded.policy.state_dict().items()
+    ):
+        assert th.equal(tensor, restored), name
+    # the source is untouched (its hashes still match) and the copy resumes
+    verify_checkpoint(info.manifest_path)
+    loaded.learn(20, reset_num_timesteps=False)
+    assert loaded.num_timesteps == 140
+    assert not [p for p in (tmp_path / "edited").iterdir() if p.name.startswith(".")]  # no temporaries
+
+
+def test_copy_checkpoint_refuses_its_own_folder_a_second_copy_and_a_missing_buffer(trained, tmp_path):
+    model, directory = trained
+    info = find_latest_checkpoint(directory)
+    with pytest.raises(CheckpointError, match="is the checkpoint's own folder"):
+        copy_checkpoint(info.manifest_path, directory)
+    copy_checkpoint(info.manifest_path, tmp_path / "copy")
+    with pytest.raises(CheckpointError, match="already holds ckpt_000000000120.json"):
+        copy_checkpoint(info.manifest_path, tmp_path / "copy")
+    bare = save_checkpoint(model, tmp_path / "bare", save_replay_buffer=False)
+    with pytest.raises(CheckpointError, match="has no replay buffer to transform"):
+        copy_checkpoint(bare.manifest_path, tmp_path / "bare_copy", transform_buffer=lambda b: None)

@@ -60,3 +60,35 @@ def test_precrash_score_matches_the_critics():
         down[:, 0] -= eps
         fd = (policy.cost_value(o, up) - policy.cost_value(o, down)).numpy() / (2 * eps)
     np.testing.assert_allclose(s["d_c"], fd, rtol=0.05, atol=1e-4)
+
+
+def test_relabel_safe_gap_script_copies_a_checkpoint_with_the_term_added(tmp_path, monkeypatch):
+    from sb3_dsach.envs.multilane import MultiLaneEnv
+    from sb3_dsach.envs.relabel import safe_gap_cost_from_observations
+    from sb3_dsach.workflow.checkpoint import load_checkpoint, save_checkpoint, verify_checkpoint
+
+    model = DSACH(
+        "MlpPolicy",
+        "multilane-v0",
+        learning_starts=1000,  # no gradient step: only the buffer matters here
+        buffer_size=300,
+        policy_kwargs={"net_arch": [8]},
+        seed=0,
+        device="cpu",
+    )
+    model.learn(200)
+    source = save_checkpoint(model, tmp_path / "run")
+    monkeypatch.setattr(
+        "sys.argv", ["relabel_safe_gap.py", str(source.manifest_path), str(tmp_path / "out"), "--rho-sg", "5"]
+    )
+    _load("relabel_safe_gap").main()
+    copy = verify_checkpoint(tmp_path / "out" / source.manifest_path.name)
+    assert copy.extra["relabelled"]["rho_sg"] == 5.0
+    before = model.replay_buffer
+    after = load_checkpoint(copy, DSACH, device="cpu").replay_buffer
+    config = MultiLaneEnv.default_config()
+    config["cost_weights"]["rho_sg"] = 5.0
+    added = safe_gap_cost_from_observations(before.next_observations[:200, 0], config)
+    assert (added > 0).mean() > 0.05  # the random driver of 200 steps did tailgate: the test can fail
+    np.testing.assert_allclose(after.costs[:200, 0], before.costs[:200, 0] + added, atol=1e-5)
+    np.testing.assert_array_equal(after.observations[:200], before.observations[:200])

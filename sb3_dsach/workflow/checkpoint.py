@@ -34,11 +34,12 @@ import json
 import os
 import pickle
 import re
+import shutil
 import time
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
@@ -359,6 +360,76 @@ def verify_checkpoint(manifest_path: str | os.PathLike, check_hash: bool = True)
         n_envs=manifest.get("n_envs"),
         extra=dict(manifest.get("extra", {})),
     )
+
+
+def copy_checkpoint(
+    manifest_path: str | os.PathLike,
+    out_dir: str | os.PathLike,
+    transform_buffer: Callable[[ReplayBuffer], Any] | None = None,
+    extra: dict[str, Any] | None = None,
+) -> CheckpointInfo:
+    """Copy a verified checkpoint into ``out_dir`` (a new run's checkpoint folder), optionally editing its buffer.
+
+    This is how a run branches: ``train --resume --out RUN`` then continues the copy in ``RUN``
+    (e.g. with another seed, or with a cost term switched on after ``transform_buffer`` relabelled
+    the stored costs, see ``docs/results/scripts/relabel_safe_gap.py``). Every file is written
+    atomically and the new manifest, with fresh sizes and sha256, last; ``extra`` is merged into
+    the manifest's ``extra``.
+
+    :param manifest_path: the checkpoint's ``ckpt_N.json``
+    :param out_dir: target folder; must not be the checkpoint's own folder nor hold a checkpoint
+        at the same step count
+    :param transform_buffer: called with the expanded replay buffer, edits it in place (its
+        return value is ignored); needs a checkpoint with a (non-HER) replay buffer
+    :return: the copy, verified
+    """
+    from stable_baselines3.her.her_replay_buffer import HerReplayBuffer
+
+    info = verify_checkpoint(manifest_path)
+    out_dir = Path(out_dir)
+    source = info.manifest_path.parent
+    if out_dir.resolve() == source.resolve():
+        raise CheckpointError(f"copy_checkpoint: {out_dir} is the checkpoint's own folder; choose another one")
+    if (out_dir / info.manifest_path.name).exists():
+        raise CheckpointError(f"copy_checkpoint: {out_dir} already holds {info.manifest_path.name}")
+    if transform_buffer is not None and "replay_buffer" not in info.files:
+        raise CheckpointError(f"copy_checkpoint: {info.manifest_path} has no replay buffer to transform")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    manifest = json.loads(info.manifest_path.read_text())
+    records: dict[str, dict[str, Any]] = {}
+    for role, path in info.files.items():
+        final = out_dir / path.name
+        tmp = _tmp_path(final)
+        try:
+            if role == "replay_buffer" and transform_buffer is not None:
+                with open(path, "rb") as handle:
+                    buffer = _expand_buffer(pickle.load(handle))
+                if not isinstance(buffer, ReplayBuffer) or isinstance(buffer, HerReplayBuffer):
+                    raise CheckpointError(
+                        f"copy_checkpoint: {path} holds a {type(buffer).__name__}, which cannot be transformed"
+                    )
+                transform_buffer(buffer)
+                with open(tmp, "wb") as handle:
+                    pickle.dump(_CompactReplayBuffer(buffer), handle, protocol=pickle.HIGHEST_PROTOCOL)
+            else:
+                shutil.copyfile(path, tmp)
+            records[role] = _commit(tmp, final)
+        finally:
+            tmp.unlink(missing_ok=True)
+    manifest["files"] = records
+    manifest["extra"] = {**manifest.get("extra", {}), **(extra or {})}
+    final = out_dir / info.manifest_path.name
+    tmp = _tmp_path(final)
+    try:
+        with open(tmp, "w") as handle:
+            json.dump(manifest, handle, indent=2)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, final)
+        _fsync_dir(out_dir)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return verify_checkpoint(final)
 
 
 def find_latest_checkpoint(directory: str | os.PathLike, verbose: int = 1) -> CheckpointInfo | None:
