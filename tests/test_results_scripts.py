@@ -92,3 +92,19 @@ def test_relabel_safe_gap_script_copies_a_checkpoint_with_the_term_added(tmp_pat
     assert (added > 0).mean() > 0.05  # the random driver of 200 steps did tailgate: the test can fail
     np.testing.assert_allclose(after.costs[:200, 0], before.costs[:200, 0] + added, atol=1e-5)
     np.testing.assert_array_equal(after.observations[:200], before.observations[:200])
+
+
+def test_bin_diagnostics_means_per_bin_and_skips_empty_cells():
+    bd = _load("bin_diagnostics")
+    rows = [
+        {"time/total_timesteps": "100", "train/q_cost": "1.0", "train/q_reward": ""},
+        {"time/total_timesteps": "199", "train/q_cost": "3.0", "train/q_reward": "10"},
+        {"time/total_timesteps": "200", "train/q_cost": "", "train/q_reward": "4"},
+        {"time/total_timesteps": "", "train/q_cost": "9.0"},  # a row without a step count is dropped
+    ]
+    table = bd.bin_means(rows, 100, keys=["train/q_cost", "train/q_reward"])
+    assert [r["bin"] for r in table] == [100.0, 200.0]
+    assert table[0]["train/q_cost"] == 2.0 and table[0]["train/q_reward"] == 10.0
+    assert np.isnan(table[1]["train/q_cost"]) and table[1]["train/q_reward"] == 4.0
+    with pytest.raises(ValueError, match="--bin must be > 0, got 0"):
+        bd.bin_means(rows, 0)
