@@ -210,3 +210,24 @@ def test_safe_gap_entry_is_the_tuned_entry_with_the_env_cost_term_on():
     env = gym.make("multilane-v0", **setup.env_kwargs)
     assert env.unwrapped.config["cost_weights"]["rho_sg"] == 5.0
     assert "c_safe_gap" in env.reset(seed=0)[1]["cost_terms"]
+
+
+@pytest.mark.parametrize("base", ["dsac", "dsaclag"])
+def test_tuned_baseline_entries_share_the_tuned_dsach_fixes(base):
+    import yaml
+
+    from sb3_dsach.workflow.registry import algorithm_class
+    from sb3_dsach.workflow.training import prepare_hyperparams, read_hyperparams, resolve_conf_file
+    from sb3_dsach.zoo_configs import conf_file
+
+    paper = yaml.safe_load(conf_file(base).read_text())["multilane-v0"]
+    tuned = yaml.safe_load(conf_file(f"{base}_tuned").read_text())["multilane-v0"]
+    dsach_tuned = yaml.safe_load(conf_file("dsach_tuned").read_text())["multilane-v0"]
+    changed = {key for key in paper.keys() | tuned.keys() if paper.get(key, "absent") != tuned.get(key, "absent")}
+    assert changed == {"replay_buffer_kwargs", "actor_importance_weights", "target_update_schedule"}
+    assert all(tuned[key] == dsach_tuned[key] for key in changed)
+    kwargs = prepare_hyperparams(read_hyperparams(resolve_conf_file(f"{base}_tuned"), "multilane-v0")).algo_kwargs
+    kwargs = {**kwargs, "buffer_size": 64, "learning_starts": 64, "policy_kwargs": dict(net_arch=[16])}
+    model = algorithm_class(base)(env=pendulum(), **kwargs)
+    assert model.replay_buffer.priority_indicator == "abs_td" and model.replay_buffer.priority_exponent == 0.6
+    assert model.actor_importance_weights is True and model.target_update_schedule == "critic"

@@ -1,5 +1,7 @@
-"""The safe-gap fine-tune against the run that went on without the term: collisions per 1000 km
-on the long routes, and the c_safe_gap the policies pay, at both checkpoints of the fine-tune (docs/results.md, "The safe-gap cost").
+"""The safe-gap fine-tunes against the runs that went on without the term: collisions per 1000 km
+on the long routes, and the c_safe_gap the policies pay, at both checkpoints of both replicates
+(1: from the tuned 3.2e6 checkpoint, seed 0; 2: from its 4e6 checkpoint, seed 1; docs/results.md,
+"The safe-gap cost").
 
     python docs/results/scripts/plot_safe_gap_finetune.py    # -> docs/images/safe_gap_finetune.png
 """
@@ -14,18 +16,23 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[3]
 R = ROOT / "docs" / "results"
+S1 = R / "finetune_safe_gap_seed1"
 ARMS = [
-    ("start: tuned, 3.2e6", None, R / "full_budget_tuned/long_route_metrics_3.2e6.json", R / "finetune_safe_gap/val_safe_gap_start_3.2e6.json"),
-    ("tuned, 3.6e6", R / "finetune_safe_gap/at_3.6e6/tuned_val_long_metrics.json", None, R / "finetune_safe_gap/at_3.6e6/tuned_val_safe_gap.json"),
-    ("safe gap, 3.6e6", R / "finetune_safe_gap/at_3.6e6/safe_gap_val_long_metrics.json", None, R / "finetune_safe_gap/at_3.6e6/safe_gap_val_safe_gap.json"),
-    ("tuned, 4e6", R / "full_budget_tuned/validation_4e6/val_long_metrics.json", R / "full_budget_tuned/long_route_metrics_4e6.json", R / "full_budget_tuned/validation_4e6/val_safe_gap.json"),
-    ("safe gap, 4e6", R / "finetune_safe_gap/val_long_metrics.json", R / "finetune_safe_gap/long_route_metrics.json", R / "finetune_safe_gap/val_safe_gap.json"),
+    ("start 1: tuned, 3.2e6", None, R / "full_budget_tuned/long_route_metrics_3.2e6.json", R / "finetune_safe_gap/val_safe_gap_start_3.2e6.json"),
+    ("1: tuned, 3.6e6", R / "finetune_safe_gap/at_3.6e6/tuned_val_long_metrics.json", None, R / "finetune_safe_gap/at_3.6e6/tuned_val_safe_gap.json"),
+    ("1: safe gap, 3.6e6", R / "finetune_safe_gap/at_3.6e6/safe_gap_val_long_metrics.json", None, R / "finetune_safe_gap/at_3.6e6/safe_gap_val_safe_gap.json"),
+    ("1: tuned, 4e6\n= start 2", R / "full_budget_tuned/validation_4e6/val_long_metrics.json", R / "full_budget_tuned/long_route_metrics_4e6.json", R / "full_budget_tuned/validation_4e6/val_safe_gap.json"),
+    ("1: safe gap, 4e6", R / "finetune_safe_gap/val_long_metrics.json", R / "finetune_safe_gap/long_route_metrics.json", R / "finetune_safe_gap/val_safe_gap.json"),
+    ("2: tuned, 4.4e6", S1 / "at_4.4e6/tuned_val_long_metrics.json", None, S1 / "at_4.4e6/tuned_val_safe_gap.json"),
+    ("2: safe gap, 4.4e6", S1 / "at_4.4e6/safe_gap_val_long_metrics.json", None, S1 / "at_4.4e6/safe_gap_val_safe_gap.json"),
+    ("2: tuned, 4.8e6", S1 / "at_4.8e6/tuned_val_long_metrics.json", S1 / "at_4.8e6/tuned_heldout_long_metrics.json", S1 / "at_4.8e6/tuned_val_safe_gap.json"),
+    ("2: safe gap, 4.8e6", S1 / "at_4.8e6/safe_gap_val_long_metrics.json", S1 / "at_4.8e6/safe_gap_heldout_long_metrics.json", S1 / "at_4.8e6/safe_gap_val_safe_gap.json"),
     ("rule-based driver", None, None, R / "finetune_safe_gap/val_safe_gap_scripted_idm.json"),
 ]  # fmt: skip
 
 
 def main() -> None:
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(14, 4.5))
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(16, 5))
     labels = [a[0] for a in ARMS]
     xs = range(len(ARMS))
     for offset, index, name, color in ((-0.2, 1, "validation long route", "tab:blue"), (0.2, 2, "held-out long route", "tab:orange")):
@@ -35,6 +42,9 @@ def main() -> None:
                 ax1.bar(x + offset, v, width=0.4, color=color, label=name if x == 3 else None)
                 ax1.text(x + offset, v + 3, f"{v:.0f}", ha="center", fontsize=8)
     ax1.text(len(ARMS) - 1, 5, "0 in 600 km\n(benchmarks/\njunction_traffic.py)", ha="center", fontsize=8)
+    for ax in (ax1, ax2):
+        for x in (4.5, 8.5):  # replicate 1 | replicate 2 | rule-based driver
+            ax.axvline(x, color="grey", lw=0.8, ls=":")
     ax1.set_xticks(list(xs), labels, fontsize=7, rotation=20)
     ax1.set_ylabel("collisions per 1000 km (50 routes of 12 km)")
     ax1.set_title("collisions on the long routes")
