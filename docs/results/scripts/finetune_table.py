@@ -1,0 +1,66 @@
+"""The safe-gap fine-tune tables of docs/results.md, from the committed metrics files.
+
+    python docs/results/scripts/finetune_table.py
+
+One row per model: validation (seeds 11_000_000 + i) 50 scenarios and long route, held-out
+(10_000_000 + i) 50 scenarios and long route, mean speed and default cost per step on the held-out
+scenarios, and the c_safe_gap paid on 20 validation scenarios (``safe_gap_paid.py``). A cell is
+"-" where that evaluation was not run for the model.
+"""
+
+import json
+from pathlib import Path
+
+R = Path(__file__).resolve().parents[1]
+F1, F2, F3 = R / "finetune_safe_gap", R / "finetune_safe_gap_seed1", R / "finetune_safe_gap_long"
+T = R / "full_budget_tuned"
+#   label, val short, val long, held-out short, held-out long, c_safe_gap paid
+MODELS = [
+    ("1: start, tuned 3.2e6", None, None, T / "heldout_metrics_3.2e6.json", T / "long_route_metrics_3.2e6.json", F1 / "val_safe_gap_start_3.2e6.json"),
+    ("1: tuned 3.6e6", None, F1 / "at_3.6e6/tuned_val_long_metrics.json", None, None, F1 / "at_3.6e6/tuned_val_safe_gap.json"),
+    ("1: safe gap 3.6e6", None, F1 / "at_3.6e6/safe_gap_val_long_metrics.json", None, None, F1 / "at_3.6e6/safe_gap_val_safe_gap.json"),
+    ("1: tuned 4e6 (= start of 2)", T / "validation_4e6/val_short_metrics.json", T / "validation_4e6/val_long_metrics.json", T / "heldout_metrics_4e6.json", T / "long_route_metrics_4e6.json", T / "validation_4e6/val_safe_gap.json"),
+    ("1: safe gap 4e6 (shipped)", F1 / "val_short_metrics.json", F1 / "val_long_metrics.json", F1 / "heldout_metrics.json", F1 / "long_route_metrics.json", F1 / "val_safe_gap.json"),
+    ("2: tuned 4.4e6", None, F2 / "at_4.4e6/tuned_val_long_metrics.json", None, None, F2 / "at_4.4e6/tuned_val_safe_gap.json"),
+    ("2: safe gap 4.4e6", None, F2 / "at_4.4e6/safe_gap_val_long_metrics.json", None, None, F2 / "at_4.4e6/safe_gap_val_safe_gap.json"),
+    ("2: tuned 4.8e6", F2 / "at_4.8e6/tuned_val_short_metrics.json", F2 / "at_4.8e6/tuned_val_long_metrics.json", F2 / "at_4.8e6/tuned_heldout_short_metrics.json", F2 / "at_4.8e6/tuned_heldout_long_metrics.json", F2 / "at_4.8e6/tuned_val_safe_gap.json"),
+    ("2: safe gap 4.8e6", F2 / "at_4.8e6/safe_gap_val_short_metrics.json", F2 / "at_4.8e6/safe_gap_val_long_metrics.json", F2 / "at_4.8e6/safe_gap_heldout_short_metrics.json", F2 / "at_4.8e6/safe_gap_heldout_long_metrics.json", F2 / "at_4.8e6/safe_gap_val_safe_gap.json"),
+    ("1, longer: safe gap 4.8e6", F3 / "seed0_val_short_metrics.json", F3 / "seed0_val_long_metrics.json", F3 / "seed0_heldout_short_metrics.json", F3 / "seed0_heldout_long_metrics.json", F3 / "seed0_val_safe_gap.json"),
+    ("2, longer: safe gap 5.6e6", F3 / "seed1_val_short_metrics.json", F3 / "seed1_val_long_metrics.json", F3 / "seed1_heldout_short_metrics.json", F3 / "seed1_heldout_long_metrics.json", F3 / "seed1_val_safe_gap.json"),
+]  # fmt: skip
+
+
+def _read(path: Path | None) -> dict | None:
+    return json.loads(path.read_text()) if path is not None and path.is_file() else None
+
+
+def short(m: dict | None) -> str:
+    return "-" if m is None else f"{m['arrival_rate']:.2f} / {m['collisions']}"
+
+
+def long(m: dict | None) -> str:
+    return "-" if m is None else f"{m['collisions']} in {m['km_driven']:.0f} ({m['collisions_per_1000km']:.0f})"
+
+
+def row(label: str, *paths: Path | None) -> str:
+    vs, vl, hs, hl, sg = (_read(p) for p in paths)
+    speed = "-" if hs is None else f"{hs['mean_speed']:.1f}"
+    cost = "-" if hs is None else f"{hs['mean_cost_per_step']:.3f}"
+    paid = "-" if sg is None else f"{sg['mean_c_safe_gap_per_step']:.2f} ({sg['share_of_steps_above_0']:.0%})"
+    return f"| {label} | {short(vs)} | {long(vl)} | {short(hs)} | {long(hl)} | {speed} | {cost} | {paid} |"
+
+
+def main() -> None:
+    print(
+        "| model | val. arrival / collisions | val. long: collisions in km (per 1000 km) "
+        "| held-out arrival / collisions | held-out long: collisions in km (per 1000 km) "
+        "| held-out speed [m/s] | held-out cost / step (default cost) | c_safe_gap per step (steps > 0) |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for label, *paths in MODELS:
+        if any(p is not None and p.is_file() for p in paths):
+            print(row(label, *paths))
+
+
+if __name__ == "__main__":
+    main()
