@@ -41,14 +41,15 @@ def main() -> None:
             if v is not None:
                 ax1.bar(x + offset, v, width=0.4, color=color, label=name if x == 3 else None)
                 ax1.text(x + offset, v + 3, f"{v:.0f}", ha="center", fontsize=8)
-    ax1.text(len(ARMS) - 1, 5, "0 in 600 km\n(benchmarks/\njunction_traffic.py)", ha="center", fontsize=8)
+    ax1.text(len(ARMS) - 1, 5, "0 in\n600 km", ha="center", fontsize=8)
     for ax in (ax1, ax2):
         for x in (4.5, 8.5):  # replicate 1 | replicate 2 | rule-based driver
             ax.axvline(x, color="grey", lw=0.8, ls=":")
     ax1.set_xticks(list(xs), labels, fontsize=7, rotation=20)
+    ax1.set_ylim(0, 290)  # room for the legend above the bars
     ax1.set_ylabel("collisions per 1000 km (50 routes of 12 km)")
     ax1.set_title("collisions on the long routes")
-    ax1.legend(fontsize=8)
+    ax1.legend(fontsize=8, loc="upper left", ncol=2)
     paid = [json.loads(a[3].read_text()) for a in ARMS]
     ax2.bar(xs, [p["mean_c_safe_gap_per_step"] for p in paid], color="tab:green")
     for x, p in zip(xs, paid):
