@@ -116,6 +116,20 @@ def _commit(tmp: Path, final: Path) -> dict[str, Any]:
     return record
 
 
+def _commit_manifest(manifest: dict[str, Any], final: Path) -> None:
+    """Write the manifest (the checkpoint's commit record) to a temporary file, fsync, rename onto ``final``."""
+    tmp = _tmp_path(final)
+    try:
+        with open(tmp, "w") as handle:
+            json.dump(manifest, handle, indent=2)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, final)
+        _fsync_dir(final.parent)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
 def checkpoint_stem(timesteps: int) -> str:
     """File-name stem of the checkpoint taken at ``timesteps`` (zero-padded so names sort)."""
     if timesteps < 0:
@@ -270,13 +284,7 @@ def save_checkpoint(
             "extra": extra or {},
         }
         final = directory / f"{stem}.json"
-        tmp = _tmp_path(final)
-        with open(tmp, "w") as handle:
-            json.dump(manifest, handle, indent=2)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, final)
-        _fsync_dir(directory)
+        _commit_manifest(manifest, final)
     finally:
         if tmp.exists():
             tmp.unlink()
@@ -419,16 +427,7 @@ def copy_checkpoint(
     manifest["files"] = records
     manifest["extra"] = {**manifest.get("extra", {}), **(extra or {})}
     final = out_dir / info.manifest_path.name
-    tmp = _tmp_path(final)
-    try:
-        with open(tmp, "w") as handle:
-            json.dump(manifest, handle, indent=2)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, final)
-        _fsync_dir(out_dir)
-    finally:
-        tmp.unlink(missing_ok=True)
+    _commit_manifest(manifest, final)
     return verify_checkpoint(final)
 
 
