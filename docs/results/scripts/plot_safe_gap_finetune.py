@@ -7,6 +7,7 @@ on the long routes, and the c_safe_gap the policies pay, at both checkpoints of 
 """
 
 import json
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -14,21 +15,15 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[3]
-R = ROOT / "docs" / "results"
-S1 = R / "finetune_safe_gap_seed1"
-ARMS = [
-    ("start 1: tuned, 3.2e6", None, R / "full_budget_tuned/long_route_metrics_3.2e6.json", R / "finetune_safe_gap/val_safe_gap_start_3.2e6.json"),
-    ("1: tuned, 3.6e6", R / "finetune_safe_gap/at_3.6e6/tuned_val_long_metrics.json", None, R / "finetune_safe_gap/at_3.6e6/tuned_val_safe_gap.json"),
-    ("1: safe gap, 3.6e6", R / "finetune_safe_gap/at_3.6e6/safe_gap_val_long_metrics.json", None, R / "finetune_safe_gap/at_3.6e6/safe_gap_val_safe_gap.json"),
-    ("1: tuned, 4e6\n= start 2", R / "full_budget_tuned/validation_4e6/val_long_metrics.json", R / "full_budget_tuned/long_route_metrics_4e6.json", R / "full_budget_tuned/validation_4e6/val_safe_gap.json"),
-    ("1: safe gap, 4e6", R / "finetune_safe_gap/val_long_metrics.json", R / "finetune_safe_gap/long_route_metrics.json", R / "finetune_safe_gap/val_safe_gap.json"),
-    ("2: tuned, 4.4e6", S1 / "at_4.4e6/tuned_val_long_metrics.json", None, S1 / "at_4.4e6/tuned_val_safe_gap.json"),
-    ("2: safe gap, 4.4e6", S1 / "at_4.4e6/safe_gap_val_long_metrics.json", None, S1 / "at_4.4e6/safe_gap_val_safe_gap.json"),
-    ("2: tuned, 4.8e6", S1 / "at_4.8e6/tuned_val_long_metrics.json", S1 / "at_4.8e6/tuned_heldout_long_metrics.json", S1 / "at_4.8e6/tuned_val_safe_gap.json"),
-    ("2: safe gap, 4.8e6", S1 / "at_4.8e6/safe_gap_val_long_metrics.json", S1 / "at_4.8e6/safe_gap_heldout_long_metrics.json", S1 / "at_4.8e6/safe_gap_val_safe_gap.json"),
-    ("rule-based driver", None, None, R / "finetune_safe_gap/val_safe_gap_scripted_idm.json"),
-]  # fmt: skip
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from finetune_table import MODELS, R  # noqa: E402  (one list of the models and their files)
+
+ROOT = R.parents[1]
+# label, validation long route, held-out long route, c_safe_gap paid: both replicates (the
+# longer fine-tune has no arm without the term to stand beside), then the rule-based driver
+ARMS = [(label, vl, hl, sg) for label, _vs, vl, _hs, hl, sg in MODELS if "longer" not in label] + [
+    ("rule-based driver", None, None, R / "finetune_safe_gap/val_safe_gap_scripted_idm.json")
+]
 
 
 def main() -> None:
