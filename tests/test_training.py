@@ -186,6 +186,7 @@ def test_help_documents_the_options(capsys):
         "--resume",
         "--eval-freq",
         "--keep-checkpoints",
+        "--init-model",
     ):
         assert option in text
 
@@ -305,3 +306,66 @@ def test_multilane_with_scenario_evaluation(tmp_path):
     assert [int(row["timesteps"]) for row in rows] == [0, 100, 200]
     assert all(0.0 <= float(row["collision_rate"]) <= 1.0 for row in rows)
     assert [t for t, _ in list_checkpoints(log_dir / "checkpoints")] == [100, 200]
+
+
+def _pendulum_with_cost():
+    import gymnasium as gym
+
+    from sb3_dsach.wrappers import CostWrapper, PendulumCost
+
+    return CostWrapper(gym.make("Pendulum-v1"), PendulumCost(limit=1.0))
+
+
+def test_warm_start_copies_weights_entropy_and_cost_unit_and_nothing_else(tmp_path):
+    import torch as th
+
+    from sb3_dsach import DSAC, DSACH
+    from sb3_dsach.workflow.models import warm_start
+
+    small = dict(policy_kwargs=dict(net_arch=[16, 16]), learning_starts=20, batch_size=16, buffer_size=500)
+    source = DSACH("MlpPolicy", _pendulum_with_cost(), seed=1, ent_coef="auto_0.3", **small)
+    source.learn(60)
+    assert source.cost_scale > 0
+    source.save(tmp_path / "source.zip")
+
+    fresh = DSACH("MlpPolicy", _pendulum_with_cost(), seed=2, learning_rate=5e-4, **small)
+    assert not th.equal(fresh.actor.mu.weight, source.actor.mu.weight)
+    warm_start(fresh, tmp_path / "source.zip")
+    for (name, mine), (_, theirs) in zip(fresh.policy.state_dict().items(), source.policy.state_dict().items()):
+        assert th.equal(mine, theirs), name  # actor, critics and their targets
+    assert th.equal(fresh.log_ent_coef, source.log_ent_coef)
+    assert fresh.cost_scale == source.cost_scale
+    assert fresh.actor.optimizer.state_dict()["state"].keys() == source.actor.optimizer.state_dict()["state"].keys()
+    # this run's own: step counter, empty buffer, hyper-parameters
+    assert fresh.num_timesteps == 0 and fresh.replay_buffer.size() == 0
+    assert fresh.learning_rate == 5e-4
+    fresh.learn(30)  # and it trains on
+
+    with pytest.raises(ValueError, match=r"source\.zip'?: its networks do not fit this run's"):
+        warm_start(DSACH("MlpPolicy", _pendulum_with_cost(), policy_kwargs=dict(net_arch=[8])), tmp_path / "source.zip")
+    with pytest.raises(ValueError, match="holds a dsach model; this run trains dsac"):
+        warm_start(DSAC("MlpPolicy", "Pendulum-v1", policy_kwargs=dict(net_arch=[16, 16])), tmp_path / "source.zip")
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        warm_start(fresh, tmp_path / "missing.zip")
+
+
+def test_init_model_option_starts_a_new_run_from_a_saved_model(tmp_path, capsys):
+    from sb3_dsach import DSACH
+
+    source = tmp_path / "source"
+    assert main([*_train_cmd(source, 2 * FREQ)[4:], "--checkpoint-freq", "0"]) == 0
+    # fewer steps than learning_starts: no gradient step, so the new run's model is the source's
+    start = tmp_path / "start"
+    args = [*_train_cmd(start, 10)[4:], "--checkpoint-freq", "0", "--init-model", str(source / "model.zip")]
+    capsys.readouterr()
+    assert main([*args, "--verbose", "1"]) == 0
+    assert f"entropy coefficient from {source / 'model.zip'}" in capsys.readouterr().out
+    a, b = DSACH.load(source / "model.zip"), DSACH.load(start / "model.zip")
+    assert b.num_timesteps == 10
+    assert all(
+        (x == y).all() for x, y in zip(a.policy.state_dict().values(), b.policy.state_dict().values())
+    )
+    assert a.log_ent_coef.item() == b.log_ent_coef.item()
+    assert "init_model" in (start / "config.yml").read_text()
+    with pytest.raises(FileNotFoundError, match="--init-model .*nothing.zip' is not a file"):
+        main([*_train_cmd(tmp_path / "bad", 10)[4:], "--init-model", str(tmp_path / "nothing.zip")])

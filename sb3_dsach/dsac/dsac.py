@@ -98,6 +98,8 @@ class DSAC(OffPolicyAlgorithm):
     :param _init_setup_model: Whether or not to build the network at the creation of the instance
     """
 
+    #: learned state outside the torch tensors that a warm start (``train --init-model``) copies
+    warm_start_state: ClassVar[tuple[str, ...]] = ()
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
         "MlpPolicy": DSACPolicy,
         "MultiInputPolicy": DSACMultiInputPolicy,

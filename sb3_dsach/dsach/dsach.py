@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Any, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 import torch as th
@@ -68,6 +68,9 @@ class DSACH(CostCriticDSAC):
     :param alpha_learning_rate: the temperature's learning rate (3e-4)
     :param policy_delay: critic steps per actor step (default 1, SB3 SAC's; paper: 2)
     """
+
+    #: the unit of the normalised cost critics travels with their weights
+    warm_start_state: ClassVar[tuple[str, ...]] = ("cost_scale",)
 
     def __init__(
         self,

@@ -1,9 +1,11 @@
-"""Loading a saved model to *run* it (evaluate, enjoy, record, export): the one place that does it.
+"""Loading a saved model to *run* it (evaluate, enjoy, record, export), or to start a new run from it.
 
 ``DSACH.load(path)`` rebuilds the model with its saved ``buffer_size`` (1e6 transitions of a
 93-float observation is about 0.75 GB for observations alone), which a policy that only acts
 never uses. Loading with ``buffer_size=1`` keeps the weights and every other setting.
 :func:`load_model` adds the algorithm's detection from the file (:func:`detect_algo`).
+:func:`warm_start` copies a saved model's networks, optimiser states and entropy coefficient
+into a freshly built model (``sb3-dsach train --init-model``, rl-zoo3's ``--trained-agent``).
 """
 
 from __future__ import annotations
@@ -16,12 +18,12 @@ from typing import Any
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
-from sb3_dsach.workflow.registry import ALGORITHMS, algorithm_class
+from sb3_dsach.workflow.registry import ALGORITHMS, algorithm_class, algorithm_name
 
 #: keyword arguments that make an off-policy algorithm's ``load`` allocate a 1-transition buffer
 INFERENCE_LOAD_KWARGS: dict[str, Any] = {"buffer_size": 1, "optimize_memory_usage": False}
 
-__all__ = ["INFERENCE_LOAD_KWARGS", "detect_algo", "load_for_inference", "load_model"]
+__all__ = ["INFERENCE_LOAD_KWARGS", "detect_algo", "load_for_inference", "load_model", "warm_start"]
 
 
 def load_for_inference(
@@ -98,3 +100,48 @@ def load_model(path: Any, algo: str | None = None, device: str = "auto") -> Any:
             raise ValueError("algo is required when loading from a file object")
         algo = detect_algo(path)
     return load_for_inference(path, algorithm_class(algo), device=device)
+
+
+def warm_start(model: BaseAlgorithm, path: str | os.PathLike) -> None:
+    """Give ``model`` the weights of the saved model at ``path``: a new run that starts from it.
+
+    The policy (actor, critics and their targets), the optimiser states, the saved torch
+    variables (the entropy coefficient ``log_ent_coef``) and the attributes the algorithm lists
+    in ``warm_start_state`` (DSACH's ``cost_scale``, the unit of its normalised cost critics) are
+    copied; everything else stays
+    ``model``'s own: its hyper-parameters, its empty replay buffer, its step counter (0). The
+    saved model must be of the same algorithm, with the same spaces and networks.
+
+    :raises ValueError: naming the file, when it is not a model of ``model``'s kind
+    """
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    name = os.fspath(path)
+    if not os.path.isfile(name):
+        raise FileNotFoundError(f"model file {name!r} does not exist")
+    own = algorithm_name(model)
+    if own in ALGORITHMS:
+        saved = detect_algo(name)  # raises ValueError for a file that is not an SB3 model zip
+        if saved != own:
+            raise ValueError(f"{name!r} holds a {saved} model; this run trains {own}")
+    data, params, variables = load_from_zip_file(name, device=model.device)
+    if data is None or not params:
+        raise ValueError(f"{name!r} holds no model parameters")
+    for key in ("observation_space", "action_space"):
+        if key in data and data[key] != getattr(model, key):
+            raise ValueError(f"{name!r} was trained with {key} {data[key]}; this run has {getattr(model, key)}")
+    try:
+        model.set_parameters(params, exact_match=True, device=model.device)
+    except (RuntimeError, ValueError) as error:
+        first_line = str(error).strip().splitlines()[0]
+        raise ValueError(f"{name!r}: its networks do not fit this run's ({first_line})") from error
+    for attr in getattr(model, "warm_start_state", ()):  # e.g. DSACH's cost_scale, the critics' cost unit
+        if attr in data:
+            setattr(model, attr, data[attr])
+    for attr, value in (variables or {}).items():
+        target = getattr(model, attr, None)
+        if value is None or target is None:
+            continue
+        if tuple(target.shape) != tuple(value.shape):
+            raise ValueError(f"{name!r}: {attr} has shape {tuple(value.shape)}, this run's {tuple(target.shape)}")
+        target.data.copy_(value.data)

@@ -15,6 +15,9 @@ Hyper-parameters come from an rl-zoo3 style YAML file (``--conf-file``, the entr
 env, else ``default``), by default the package's bundled ``sb3_dsach/zoo_configs/<algo>.yml``; the
 same files drive ``sb3-dsach zoo train``. This command does not need rl-zoo3 installed.
 
+``--init-model MODEL.zip`` starts a new run from a saved model (its networks, optimiser states
+and entropy coefficient; this run's hyper-parameters, an empty replay buffer, step 0).
+
 A run killed at any point (even SIGKILL) continues with the same command plus ``--resume``:
 it reloads the last valid checkpoint (model, optimiser states, entropy coefficient, replay
 buffer, step counter) and trains up to the same total ``--timesteps``.
@@ -262,6 +265,17 @@ def build_parser() -> argparse.ArgumentParser:
         "(starts it when it has no checkpoint yet)",
     )
     parser.add_argument(
+        "--init-model",
+        "--trained-agent",
+        "-i",
+        dest="init_model",
+        default=None,
+        metavar="MODEL.zip",
+        help="start the run from a saved model's networks, optimiser states and entropy coefficient "
+        "(same algorithm and networks), with this run's hyper-parameters, an empty replay buffer and "
+        "step 0; ignored when --resume finds a checkpoint",
+    )
+    parser.add_argument(
         "--eval-freq",
         type=int,
         default=0,
@@ -434,6 +448,9 @@ def train(
         raise ValueError(f"--eval-episodes must be >= 1, got {args.eval_episodes}")
     if args.timesteps is not None and args.timesteps < 1:
         raise ValueError(f"--timesteps must be >= 1, got {args.timesteps}")
+    init_model = getattr(args, "init_model", None)
+    if init_model is not None and not Path(init_model).is_file():
+        raise FileNotFoundError(f"--init-model {init_model!r} is not a file")
     algo_class = algorithm_class(args.algo)
     if args.num_threads > 0:
         import torch as th
@@ -509,6 +526,11 @@ def train(
         model = algo_class(
             env=env, seed=args.seed, verbose=args.verbose, device=args.device, **setup.algo_kwargs
         )
+        if init_model is not None:
+            from sb3_dsach.workflow.models import warm_start
+
+            warm_start(model, init_model)
+            print(f"[train] networks, optimiser states and entropy coefficient from {init_model}")
     model.set_logger(_make_logger(log_dir, start_step, args.verbose, tensorboard))
 
     own_callbacks: list[BaseCallback] = []
