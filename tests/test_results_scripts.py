@@ -108,3 +108,17 @@ def test_bin_diagnostics_means_per_bin_and_skips_empty_cells():
     assert np.isnan(table[1]["train/q_cost"]) and table[1]["train/q_reward"] == 4.0
     with pytest.raises(ValueError, match="--bin must be > 0, got 0"):
         bd.bin_means(rows, 0)
+
+
+def test_eval_model_refuses_an_unknown_stage_before_it_runs_anything(tmp_path):
+    import subprocess
+
+    out = tmp_path / "never"
+    result = subprocess.run(
+        ["bash", str(SCRIPTS / "eval_model.sh"), "model.zip", str(out), "validation"],
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 2
+    assert "stage must be all, val or heldout, got 'validation'" in result.stderr
+    assert not out.exists()
