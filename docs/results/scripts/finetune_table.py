@@ -14,6 +14,7 @@ from pathlib import Path
 R = Path(__file__).resolve().parents[1]
 F1, F2, F3 = R / "finetune_safe_gap", R / "finetune_safe_gap_seed1", R / "finetune_safe_gap_long"
 T = R / "full_budget_tuned"
+W = R / "warm_start_rho_sg"  # sixth session: the shipped model trained on, empty replay buffer
 #   label, val short, val long, held-out short, held-out long, c_safe_gap paid
 MODELS = [
     ("1: start, tuned 3.2e6", None, None, T / "heldout_metrics_3.2e6.json", T / "long_route_metrics_3.2e6.json", F1 / "val_safe_gap_start_3.2e6.json"),
@@ -27,6 +28,10 @@ MODELS = [
     ("2: safe gap 4.8e6", F2 / "at_4.8e6/safe_gap_val_short_metrics.json", F2 / "at_4.8e6/safe_gap_val_long_metrics.json", F2 / "at_4.8e6/safe_gap_heldout_short_metrics.json", F2 / "at_4.8e6/safe_gap_heldout_long_metrics.json", F2 / "at_4.8e6/safe_gap_val_safe_gap.json"),
     ("1, longer: safe gap 4.8e6", F3 / "seed0_val_short_metrics.json", F3 / "seed0_val_long_metrics.json", F3 / "seed0_heldout_short_metrics.json", F3 / "seed0_heldout_long_metrics.json", F3 / "seed0_val_safe_gap.json"),
     ("2, longer: safe gap 5.6e6", F3 / "seed1_val_short_metrics.json", F3 / "seed1_val_long_metrics.json", F3 / "seed1_heldout_short_metrics.json", F3 / "seed1_heldout_long_metrics.json", F3 / "seed1_val_safe_gap.json"),
+] + [
+    (f"6: shipped + 0.4e6, rho_sg {rho}, seed {seed}", *(W / f"sg{rho}_seed{seed}" / f"{name}.json" for name in (
+        "val_short_metrics", "val_long_metrics", "heldout_short_metrics", "heldout_long_metrics", "val_safe_gap")))
+    for seed in (0, 1) for rho in (5, 20)
 ]  # fmt: skip
 
 

@@ -20,8 +20,9 @@ from finetune_table import MODELS, R  # noqa: E402  (one list of the models and 
 
 ROOT = R.parents[1]
 # label, validation long route, held-out long route, c_safe_gap paid: both replicates (the
-# longer fine-tune has no arm without the term to stand beside), then the rule-based driver
-ARMS = [(label, vl, hl, sg) for label, _vs, vl, _hs, hl, sg in MODELS if "longer" not in label] + [
+# longer fine-tune has no arm without the term to stand beside, the sixth session's warm starts are
+# another experiment), then the rule-based driver
+ARMS = [(label, vl, hl, sg) for label, _vs, vl, _hs, hl, sg in MODELS if label.split(":")[0] in ("1", "2")] + [
     ("rule-based driver", None, None, R / "finetune_safe_gap/val_safe_gap_scripted_idm.json")
 ]
 
