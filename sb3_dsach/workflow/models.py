@@ -4,8 +4,8 @@
 93-float observation is about 0.75 GB for observations alone), which a policy that only acts
 never uses. Loading with ``buffer_size=1`` keeps the weights and every other setting.
 :func:`load_model` adds the algorithm's detection from the file (:func:`detect_algo`).
-:func:`warm_start` copies a saved model's networks, optimiser states and entropy coefficient
-into a freshly built model (``sb3-dsach train --init-model``, rl-zoo3's ``--trained-agent``).
+:func:`warm_start` copies a saved model's networks, optimiser states, entropy coefficient and
+cost unit into a freshly built model (``sb3-dsach train --init-model``, rl-zoo3's ``--trained-agent``).
 """
 
 from __future__ import annotations
@@ -108,9 +108,10 @@ def warm_start(model: BaseAlgorithm, path: str | os.PathLike) -> None:
     The policy (actor, critics and their targets), the optimiser states, the saved torch
     variables (the entropy coefficient ``log_ent_coef``) and the attributes the algorithm lists
     in ``warm_start_state`` (DSACH's ``cost_scale``, the unit of its normalised cost critics) are
-    copied; everything else stays
-    ``model``'s own: its hyper-parameters, its empty replay buffer, its step counter (0). The
-    saved model must be of the same algorithm, with the same spaces and networks.
+    copied; everything else stays ``model``'s own: its hyper-parameters, its empty replay buffer,
+    its step counter (0). The saved model must be of the same algorithm, with the same spaces and
+    networks. (An exported model, like the shipped one, has no target networks or Adam moments:
+    the targets are rebuilt as copies of the online networks, and the moments start from zero.)
 
     :raises ValueError: naming the file, when it is not a model of ``model``'s kind
     """
