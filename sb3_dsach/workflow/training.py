@@ -15,8 +15,9 @@ Hyper-parameters come from an rl-zoo3 style YAML file (``--conf-file``, the entr
 env, else ``default``), by default the package's bundled ``sb3_dsach/zoo_configs/<algo>.yml``; the
 same files drive ``sb3-dsach zoo train``. This command does not need rl-zoo3 installed.
 
-``--init-model MODEL.zip`` starts a new run from a saved model (its networks, optimiser states
-and entropy coefficient; this run's hyper-parameters, an empty replay buffer, step 0).
+``--init-model MODEL.zip`` starts a new run from a saved model (its networks, optimiser states,
+entropy coefficient and DSACH's cost unit, see :func:`sb3_dsach.workflow.models.warm_start`; this
+run's hyper-parameters, an empty replay buffer, step 0).
 
 A run killed at any point (even SIGKILL) continues with the same command plus ``--resume``:
 it reloads the last valid checkpoint (model, optimiser states, entropy coefficient, replay
@@ -271,8 +272,8 @@ def build_parser() -> argparse.ArgumentParser:
         dest="init_model",
         default=None,
         metavar="MODEL.zip",
-        help="start the run from a saved model's networks, optimiser states and entropy coefficient "
-        "(same algorithm and networks), with this run's hyper-parameters, an empty replay buffer and "
+        help="start the run from a saved model's networks, optimiser states, entropy coefficient and "
+        "DSACH's cost_scale (same algorithm and networks), with this run's hyper-parameters, an empty replay buffer and "
         "step 0; ignored when --resume finds a checkpoint",
     )
     parser.add_argument(
