@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
@@ -122,3 +123,39 @@ def test_eval_model_refuses_an_unknown_stage_before_it_runs_anything(tmp_path):
     assert result.returncode == 2
     assert "stage must be all, val or heldout, got 'validation'" in result.stderr
     assert not out.exists()
+
+
+class _CountingCostEnv(gym.Env):
+    """A stand-in env whose step ``k`` reports ``c_safe_gap = k``."""
+
+    def __init__(self):
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, (1,))
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (1,))
+        self.k = 0
+
+    def reset(self, *, seed=None, options=None):
+        self.k = 0
+        return np.zeros(1, dtype=np.float32), {}
+
+    def step(self, action):
+        self.k += 1
+        return np.zeros(1, dtype=np.float32), 0.0, False, False, {"cost_terms": {"c_safe_gap": float(self.k)}}
+
+
+def test_cost_term_trace_keeps_the_last_values_of_a_cost_term():
+    trace = _load("cost_trace")
+    base = _CountingCostEnv()
+    traced = trace.CostTermTrace(base, "c_safe_gap", window=3)
+    traced.reset(seed=0)
+    for _ in range(5):
+        traced.step(np.zeros(1, dtype=np.float32))
+    assert list(traced.values) == [3.0, 4.0, 5.0]
+    assert list(trace.CostTermTrace(base, "c_safe_gap").values) == []
+    unbounded = trace.CostTermTrace(base, "c_safe_gap")
+    for _ in range(4):
+        unbounded.step(np.zeros(1, dtype=np.float32))
+    assert list(unbounded.values) == [6.0, 7.0, 8.0, 9.0]
+    with pytest.raises(KeyError, match="no 'c_nothing'"):
+        trace.CostTermTrace(base, "c_nothing").step(np.zeros(1, dtype=np.float32))
+    with pytest.raises(ValueError, match="window must be >= 1"):
+        trace.CostTermTrace(base, "c_safe_gap", window=0)

@@ -18,6 +18,7 @@ import math
 from collections import Counter
 
 import numpy as np
+from cost_trace import CostTermTrace
 
 from sb3_dsach.envs.rewards import rectangles_overlap
 from sb3_dsach.workflow.evaluation.rollout import rollout_episode
@@ -67,29 +68,20 @@ def main() -> None:
     model = load_model(args.model)
     # c_safe_gap on (it does not change the dynamics): was the ego tailgating before the crash?
     config = evaluation_config(long_route=args.long_route, overrides={"cost_weights": {"rho_sg": 5.0}})
-    env = make_env("multilane-v0", config)
+    # the crash step and the 29 steps before it (the committed crash_partners files' window)
+    env = CostTermTrace(make_env("multilane-v0", config), "c_safe_gap", window=30)
     selector = ReferenceSelector(model, 10, 0.01, None)
     crashes = []
-    recent: list[float] = []
-    step = env.step
-
-    def scored_step(action):
-        out = step(action)
-        recent.append(out[4]["cost_terms"]["c_safe_gap"])
-        del recent[:-30]
-        return out
-
-    env.step = scored_step
 
     def on_step(record):
         if record["crashed"]:
             crashes.append({"seed": record["seed"], "x": record["x"], **partner(env)})
-            # the last 3 s (30 steps) before the crash step
-            crashes[-1]["safe_gap_cost_3s_before"] = float(sum(recent[:-1]) / max(len(recent) - 1, 1))
+            before = list(env.values)[:-1]  # the last 2.9 s before the crash step
+            crashes[-1]["safe_gap_cost_3s_before"] = float(sum(before) / max(len(before), 1))
             print(json.dumps(crashes[-1]))
 
     for episode, seed in enumerate(held_out_seeds(args.episodes, args.seed_base)):
-        recent.clear()
+        env.values.clear()
         rollout_episode(env, model, seed, episode, selector, None, on_step)
     summary = Counter((c["kind"], c["where"], c["partner_changing_lane"]) for c in crashes)
     tailgating = sum(c["safe_gap_cost_3s_before"] > 0.5 for c in crashes)

@@ -13,6 +13,7 @@ import argparse
 import json
 
 import numpy as np
+from cost_trace import CostTermTrace
 
 from sb3_dsach.workflow.evaluation.rollout import rollout_episode
 from sb3_dsach.workflow.evaluation.scenarios import evaluation_config, held_out_seeds, make_env
@@ -28,7 +29,7 @@ def main() -> None:
     parser.add_argument("--out", default=None, help="write the summary here (JSON)")
     args = parser.parse_args()
     config = evaluation_config(long_route=args.long_route, overrides={"cost_weights": {"rho_sg": 5.0}})
-    env = make_env("multilane-v0", config)
+    env = CostTermTrace(make_env("multilane-v0", config), "c_safe_gap")
     if args.model == "idm":
         from sb3_dsach.envs.scripted import make_scripted_driver
 
@@ -38,19 +39,10 @@ def main() -> None:
 
         agent = load_model(args.model)
         selector = ReferenceSelector(agent, 10, 0.01, None)
-    paid: list[float] = []
-    step = env.step
-
-    def scored_step(action):
-        out = step(action)
-        paid.append(out[4]["cost_terms"]["c_safe_gap"])
-        return out
-
-    env.step = scored_step
     collisions = 0
     for episode, seed in enumerate(held_out_seeds(args.episodes, args.seed_base)):
         collisions += bool(rollout_episode(env, agent, seed, episode, selector)[-1]["crashed"])
-    v = np.asarray(paid)
+    v = np.asarray(env.values)
     summary = {
         "model": args.model,
         "episodes": args.episodes,
