@@ -15,6 +15,7 @@ R = Path(__file__).resolve().parents[1]
 F1, F2, F3 = R / "finetune_safe_gap", R / "finetune_safe_gap_seed1", R / "finetune_safe_gap_long"
 T = R / "full_budget_tuned"
 W = R / "warm_start_rho_sg"  # sixth session: the shipped model trained on, empty replay buffer
+U = R / "warm_start_unsaturated"  # seventh session: the same with rho_sg 60, d_sg 30
 #   label, val short, val long, held-out short, held-out long, c_safe_gap paid
 MODELS = [
     ("1: start, tuned 3.2e6", None, None, T / "heldout_metrics_3.2e6.json", T / "long_route_metrics_3.2e6.json", F1 / "val_safe_gap_start_3.2e6.json"),
@@ -32,6 +33,10 @@ MODELS = [
     (f"6: shipped + 0.4e6, rho_sg {rho}, seed {seed}", *(W / f"sg{rho}_seed{seed}" / f"{name}.json" for name in (
         "val_short_metrics", "val_long_metrics", "heldout_short_metrics", "heldout_long_metrics", "val_safe_gap")))
     for seed in (0, 1) for rho in (5, 20)
+] + [
+    (f"7: shipped + 0.4e6, rho_sg 60 d_sg 30, seed {seed}", *(U / f"sg60d30_seed{seed}" / f"{name}.json" for name in (
+        "val_short_metrics", "val_long_metrics", "heldout_short_metrics", "heldout_long_metrics", "val_safe_gap")))
+    for seed in (0, 1)
 ]  # fmt: skip
 
 
