@@ -159,3 +159,23 @@ def test_cost_term_trace_keeps_the_last_values_of_a_cost_term():
         trace.CostTermTrace(base, "c_nothing").step(np.zeros(1, dtype=np.float32))
     with pytest.raises(ValueError, match="window must be >= 1"):
         trace.CostTermTrace(base, "c_safe_gap", window=0)
+
+
+def test_precrash_braking_reads_the_window_before_each_crash():
+    import pandas as pd
+
+    pb = _load("precrash_braking")
+    # episode 0 crashes at step 5 after braking to -1.5; episode 1 at step 4 without braking
+    steps = pd.DataFrame({
+        "episode": [0] * 5 + [1] * 4,
+        "step": [1, 2, 3, 4, 5, 1, 2, 3, 4],
+        "speed": [9.0, 8.0, 7.0, 6.0, 5.0, 4.0, 4.0, 4.0, 4.0],
+        "a_x": [0.0, -1.0, -1.5, -1.5, -1.5, 0.2, 0.2, 0.2, 0.2],
+        "crashed": [False] * 4 + [True] + [False] * 3 + [True],
+    })  # fmt: skip
+    s = pb.precrash_braking(steps, window=3)  # the 2 steps before each crash
+    assert s["crashes"] == 2
+    assert s["speed_at_crash_median"] == pytest.approx(4.5)
+    assert s["min_a_x_before_median"] == pytest.approx((-1.5 + 0.2) / 2)
+    assert s["share_full_braking_before"] == 0.5
+    assert s["top_speed_before_median"] == pytest.approx((7.0 + 4.0) / 2)
