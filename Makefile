@@ -19,8 +19,9 @@ $(STAMP): $(PY) setup.cfg pyproject.toml
 
 install: $(STAMP)
 
+# -n auto: one pytest-xdist worker per core; --dist loadfile keeps a module (and its fixtures) on one worker
 test: $(STAMP)
-	$(PY) -m pytest -q tests
+	$(PY) -m pytest -q -n auto --dist loadfile tests
 
 demo: $(STAMP)
 	$(PY) -m sb3_dsach demo --out demo_output
