@@ -22,7 +22,7 @@ MODELS = [
     ("1: tuned 3.6e6", None, F1 / "at_3.6e6/tuned_val_long_metrics.json", None, None, F1 / "at_3.6e6/tuned_val_safe_gap.json"),
     ("1: safe gap 3.6e6", None, F1 / "at_3.6e6/safe_gap_val_long_metrics.json", None, None, F1 / "at_3.6e6/safe_gap_val_safe_gap.json"),
     ("1: tuned 4e6 (= start of 2)", T / "validation_4e6/val_short_metrics.json", T / "validation_4e6/val_long_metrics.json", T / "heldout_metrics_4e6.json", T / "long_route_metrics_4e6.json", T / "validation_4e6/val_safe_gap.json"),
-    ("1: safe gap 4e6 (shipped)", F1 / "val_short_metrics.json", F1 / "val_long_metrics.json", F1 / "heldout_metrics.json", F1 / "long_route_metrics.json", F1 / "val_safe_gap.json"),
+    ("1: safe gap 4e6 (shipped 2026-12-17)", F1 / "val_short_metrics.json", F1 / "val_long_metrics.json", F1 / "heldout_metrics.json", F1 / "long_route_metrics.json", F1 / "val_safe_gap.json"),
     ("2: tuned 4.4e6", None, F2 / "at_4.4e6/tuned_val_long_metrics.json", None, None, F2 / "at_4.4e6/tuned_val_safe_gap.json"),
     ("2: safe gap 4.4e6", None, F2 / "at_4.4e6/safe_gap_val_long_metrics.json", None, None, F2 / "at_4.4e6/safe_gap_val_safe_gap.json"),
     ("2: tuned 4.8e6", F2 / "at_4.8e6/tuned_val_short_metrics.json", F2 / "at_4.8e6/tuned_val_long_metrics.json", F2 / "at_4.8e6/tuned_heldout_short_metrics.json", F2 / "at_4.8e6/tuned_heldout_long_metrics.json", F2 / "at_4.8e6/tuned_val_safe_gap.json"),
