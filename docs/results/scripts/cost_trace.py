@@ -1,9 +1,9 @@
 """A gymnasium wrapper that keeps the last values of one ``info["cost_terms"]`` entry.
 
-Used by ``crash_partners.py`` (the ``c_safe_gap`` of the 3 s before a crash) and
+Used by ``crash_partners.py`` (the ``c_safe_gap`` of the 2.9 s before a crash) and
 ``safe_gap_paid.py`` (every step's ``c_safe_gap``)::
 
-    env = CostTermTrace(make_env("multilane-v0", config), "c_safe_gap", window=31)
+    env = CostTermTrace(make_env("multilane-v0", config), "c_safe_gap", window=30)
     ...  # rollout_episode(env, ...)
     env.values  # the term after each step, oldest first (at most ``window`` of them)
 """
