@@ -16,6 +16,14 @@ F1, F2, F3 = R / "finetune_safe_gap", R / "finetune_safe_gap_seed1", R / "finetu
 T = R / "full_budget_tuned"
 W = R / "warm_start_rho_sg"  # sixth session: the shipped model trained on, empty replay buffer
 U = R / "warm_start_unsaturated"  # seventh session: the same with rho_sg 60, d_sg 30
+#: the metrics files of a warm-start run's folder, in the columns' order
+RUN_FILES = ("val_short_metrics", "val_long_metrics", "heldout_short_metrics", "heldout_long_metrics", "val_safe_gap")
+
+
+def _run_row(label: str, folder: Path) -> tuple:
+    return (label, *(folder / f"{name}.json" for name in RUN_FILES))
+
+
 #   label, val short, val long, held-out short, held-out long, c_safe_gap paid
 MODELS = [
     ("1: start, tuned 3.2e6", None, None, T / "heldout_metrics_3.2e6.json", T / "long_route_metrics_3.2e6.json", F1 / "val_safe_gap_start_3.2e6.json"),
@@ -30,13 +38,9 @@ MODELS = [
     ("1, longer: safe gap 4.8e6", F3 / "seed0_val_short_metrics.json", F3 / "seed0_val_long_metrics.json", F3 / "seed0_heldout_short_metrics.json", F3 / "seed0_heldout_long_metrics.json", F3 / "seed0_val_safe_gap.json"),
     ("2, longer: safe gap 5.6e6", F3 / "seed1_val_short_metrics.json", F3 / "seed1_val_long_metrics.json", F3 / "seed1_heldout_short_metrics.json", F3 / "seed1_heldout_long_metrics.json", F3 / "seed1_val_safe_gap.json"),
 ] + [
-    (f"6: shipped + 0.4e6, rho_sg {rho}, seed {seed}", *(W / f"sg{rho}_seed{seed}" / f"{name}.json" for name in (
-        "val_short_metrics", "val_long_metrics", "heldout_short_metrics", "heldout_long_metrics", "val_safe_gap")))
-    for seed in (0, 1) for rho in (5, 20)
+    _run_row(f"6: shipped + 0.4e6, rho_sg {rho}, seed {seed}", W / f"sg{rho}_seed{seed}") for seed in (0, 1) for rho in (5, 20)
 ] + [
-    (f"7: shipped + 0.4e6, rho_sg 60 d_sg 30, seed {seed}", *(U / f"sg60d30_seed{seed}" / f"{name}.json" for name in (
-        "val_short_metrics", "val_long_metrics", "heldout_short_metrics", "heldout_long_metrics", "val_safe_gap")))
-    for seed in (0, 1)
+    _run_row(f"7: shipped + 0.4e6, rho_sg 60 d_sg 30, seed {seed}", U / f"sg60d30_seed{seed}") for seed in (0, 1)
 ]  # fmt: skip
 
 
