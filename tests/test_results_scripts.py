@@ -179,3 +179,10 @@ def test_precrash_braking_reads_the_window_before_each_crash():
     assert s["min_a_x_before_median"] == pytest.approx((-1.5 + 0.2) / 2)
     assert s["share_full_braking_before"] == 0.5
     assert s["top_speed_before_median"] == pytest.approx((7.0 + 4.0) / 2)
+
+
+def test_precrash_braking_without_a_file_prints_its_usage(monkeypatch):
+    pb = _load("precrash_braking")
+    monkeypatch.setattr("sys.argv", ["precrash_braking.py"])
+    with pytest.raises(SystemExit, match="usage: precrash_braking.py STEPS.csv"):
+        pb.main()
