@@ -1,6 +1,6 @@
 """Do the critics know that braking would have avoided the crash? Their action values before each collision.
 
-    python docs/results/scripts/precrash_critics.py MODEL.zip [--episodes 50] [--seed-base 11000000] [--out FILE.json]
+    python docs/results/scripts/precrash_critics.py MODEL.zip [--episodes 50] [--seed-base 11000000] [--long-route] [--out FILE.json]
 
 Replays the evaluation (deterministic policy, reference selection as ``evaluate``: the same
 episodes as its steps.csv). For the ``--window`` (50, 5 s) steps before every collision, and for
@@ -98,10 +98,11 @@ def main() -> None:
     parser.add_argument(
         "--baseline-every", type=int, default=25, help="every k-th ordinary step is a baseline state"
     )
+    parser.add_argument("--long-route", action="store_true", help="the 12 km routes of evaluate --long-route")
     parser.add_argument("--out", default=None, help="write the summary here (JSON)")
     args = parser.parse_args()
     model = load_model(args.model)
-    env = make_env("multilane-v0", evaluation_config())
+    env = make_env("multilane-v0", evaluation_config(long_route=args.long_route))
     selector = ReferenceSelector(model, 10, 0.01, None)
     seen: list[tuple[np.ndarray, np.ndarray]] = []
 
@@ -127,7 +128,9 @@ def main() -> None:
             elif t % args.baseline_every == 0 and t < n - args.window:
                 base_obs.append(o)
                 base_act.append(a)
-    summary: dict[str, object] = {"model": args.model, "episodes": args.episodes, "collisions": crashes}
+    summary: dict[str, object] = {
+        "model": args.model, "episodes": args.episodes, "long_route": args.long_route, "collisions": crashes
+    }
     if crash_obs:
         s = score(model, np.stack(crash_obs), np.stack(crash_act))
         ttc = np.array(crash_ttc)
