@@ -186,3 +186,14 @@ def test_precrash_braking_without_a_file_prints_its_usage(monkeypatch):
     monkeypatch.setattr("sys.argv", ["precrash_braking.py"])
     with pytest.raises(SystemExit, match="usage: precrash_braking.py STEPS.csv"):
         pb.main()
+
+
+def test_cost_value_quantiles_budget_table():
+    cq = _load("cost_value_quantiles")
+    q = np.arange(1, 101) / 100.0  # 0.01 ... 1.00
+    table = cq.budget_table(q, [0.1, 0.5, 1.0])
+    assert table["states"] == 100
+    assert table["over_budget"] == {"0.1": 0.9, "0.5": 0.5, "1": 0.0}
+    assert table["quantiles"]["0.5"] == pytest.approx(0.505)
+    with pytest.raises(ValueError, match="none"):
+        cq.budget_table(np.array([]), [0.1])
