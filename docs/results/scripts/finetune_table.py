@@ -16,6 +16,7 @@ F1, F2, F3 = R / "finetune_safe_gap", R / "finetune_safe_gap_seed1", R / "finetu
 T = R / "full_budget_tuned"
 W = R / "warm_start_rho_sg"  # sixth session: the shipped model trained on, empty replay buffer
 U = R / "warm_start_unsaturated"  # seventh session: the same with rho_sg 60, d_sg 30
+V = R / "warm_start_round2"  # eighth session: the seventh session's shipped model trained on
 #: the metrics files of a warm-start run's folder, in the columns' order
 RUN_FILES = ("val_short_metrics", "val_long_metrics", "heldout_short_metrics", "heldout_long_metrics", "val_safe_gap")
 
@@ -41,6 +42,10 @@ MODELS = [
     _run_row(f"6: shipped + 0.4e6, rho_sg {rho}, seed {seed}", W / f"sg{rho}_seed{seed}") for seed in (0, 1) for rho in (5, 20)
 ] + [
     _run_row(f"7: shipped + 0.4e6, rho_sg 60 d_sg 30, seed {seed}", U / f"sg60d30_seed{seed}") for seed in (0, 1)
+] + [
+    _run_row(f"8: shipped 2026-12-18 + 0.4e6, same config, seed {seed}", V / f"r2_seed{seed}") for seed in (0, 1)
+] + [
+    _run_row(f"8: shipped 2026-12-18 + 0.3e6, cost budget 0.6, seed {seed}", V / f"b06_seed{seed}") for seed in (0, 1)
 ]  # fmt: skip
 
 
