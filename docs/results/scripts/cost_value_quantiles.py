@@ -48,7 +48,9 @@ def main() -> None:
     args = parser.parse_args()
     model = load_model(args.model)
     if not hasattr(model.policy, "cost_value"):
-        raise SystemExit(f"cost_value_quantiles.py: {args.model} has no cost critic (a {type(model).__name__})")
+        raise SystemExit(
+            f"cost_value_quantiles.py: {args.model} has no cost critic (a {type(model).__name__})"
+        )
     env = make_env("multilane-v0", evaluation_config())
     selector = ReferenceSelector(model, 10, 0.01, None)
     seen: list[tuple[np.ndarray, np.ndarray]] = []

@@ -129,7 +129,10 @@ def main() -> None:
                 base_obs.append(o)
                 base_act.append(a)
     summary: dict[str, object] = {
-        "model": args.model, "episodes": args.episodes, "long_route": args.long_route, "collisions": crashes
+        "model": args.model,
+        "episodes": args.episodes,
+        "long_route": args.long_route,
+        "collisions": crashes,
     }
     if crash_obs:
         s = score(model, np.stack(crash_obs), np.stack(crash_act))
