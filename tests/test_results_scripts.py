@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import sys
 from pathlib import Path
 
 import gymnasium as gym
@@ -16,6 +17,8 @@ SCRIPTS = Path(__file__).resolve().parent.parent / "docs" / "results" / "scripts
 
 
 def _load(name: str):
+    if str(SCRIPTS) not in sys.path:  # the scripts import their siblings, as when run from their folder
+        sys.path.insert(0, str(SCRIPTS))
     spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -197,3 +200,18 @@ def test_cost_value_quantiles_budget_table():
     assert table["quantiles"]["0.5"] == pytest.approx(0.505)
     with pytest.raises(ValueError, match="none"):
         cq.budget_table(np.array([]), [0.1])
+
+
+def test_recorded_episodes_keep_what_the_policy_saw_and_chose():
+    from sb3_dsach.workflow.evaluation.scenarios import evaluation_config, make_env
+
+    pt = _load("policy_trace")
+    model = DSACH("MlpPolicy", "multilane-v0", policy_kwargs={"net_arch": [16, 16]}, buffer_size=100, seed=0)
+    env = make_env("multilane-v0", evaluation_config(overrides={"duration": 3.0}))
+    episodes = list(pt.recorded_episodes(model, env, [11_000_000, 11_000_001]))
+    assert len(episodes) == 2
+    for records, pairs in episodes:
+        assert len(pairs) == len(records) > 0  # one (obs, action) per step, not carried over
+        obs, action = pairs[0]
+        assert obs.dtype == np.float32 and obs.shape == model.observation_space.shape
+        np.testing.assert_allclose(action, model.predict(obs, deterministic=True)[0], rtol=1e-6)

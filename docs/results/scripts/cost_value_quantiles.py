@@ -18,11 +18,10 @@ import json
 
 import numpy as np
 import torch as th
+from policy_trace import recorded_episodes
 
-from sb3_dsach.workflow.evaluation.rollout import rollout_episode
 from sb3_dsach.workflow.evaluation.scenarios import evaluation_config, held_out_seeds, make_env
 from sb3_dsach.workflow.models import load_model
-from sb3_dsach.workflow.reference_selection import ReferenceSelector
 
 QUANTILES = (0.1, 0.25, 0.5, 0.75, 0.9, 0.95, 0.99)
 
@@ -52,16 +51,8 @@ def main() -> None:
             f"cost_value_quantiles.py: {args.model} has no cost critic (a {type(model).__name__})"
         )
     env = make_env("multilane-v0", evaluation_config())
-    selector = ReferenceSelector(model, 10, 0.01, None)
-    seen: list[tuple[np.ndarray, np.ndarray]] = []
-
-    def agent(obs):
-        action = model.predict(obs, deterministic=True)[0]
-        seen.append((np.array(obs, dtype=np.float32), np.array(action, dtype=np.float32)))
-        return action
-
-    for episode, seed in enumerate(held_out_seeds(args.episodes, args.seed_base)):
-        rollout_episode(env, agent, seed, episode, selector)
+    seeds = held_out_seeds(args.episodes, args.seed_base)
+    seen = [pair for _, pairs in recorded_episodes(model, env, seeds) for pair in pairs]
     obs = th.as_tensor(np.stack([s[0] for s in seen]), device=model.policy.device)
     actions = th.as_tensor(np.stack([s[1] for s in seen]), device=model.policy.device)
     with th.no_grad():

@@ -25,11 +25,10 @@ import json
 
 import numpy as np
 import torch as th
+from policy_trace import recorded_episodes
 
-from sb3_dsach.workflow.evaluation.rollout import rollout_episode
 from sb3_dsach.workflow.evaluation.scenarios import evaluation_config, held_out_seeds, make_env
 from sb3_dsach.workflow.models import load_model
-from sb3_dsach.workflow.reference_selection import ReferenceSelector
 
 GRID = np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
 BANDS = {
@@ -103,19 +102,9 @@ def main() -> None:
     args = parser.parse_args()
     model = load_model(args.model)
     env = make_env("multilane-v0", evaluation_config(long_route=args.long_route))
-    selector = ReferenceSelector(model, 10, 0.01, None)
-    seen: list[tuple[np.ndarray, np.ndarray]] = []
-
-    def agent(obs):
-        action = model.predict(obs, deterministic=True)[0]
-        seen.append((np.array(obs, dtype=np.float32), np.array(action, dtype=np.float32)))
-        return action
-
     crash_obs, crash_act, crash_ttc, base_obs, base_act = [], [], [], [], []
     crashes = 0
-    for episode, seed in enumerate(held_out_seeds(args.episodes, args.seed_base)):
-        seen.clear()
-        records = rollout_episode(env, agent, seed, episode, selector)
+    for records, seen in recorded_episodes(model, env, held_out_seeds(args.episodes, args.seed_base)):
         n = len(seen)
         crashed = bool(records[-1]["crashed"])
         crashes += crashed
