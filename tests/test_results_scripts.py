@@ -215,3 +215,14 @@ def test_recorded_episodes_keep_what_the_policy_saw_and_chose():
         obs, action = pairs[0]
         assert obs.dtype == np.float32 and obs.shape == model.observation_space.shape
         np.testing.assert_allclose(action, model.predict(obs, deterministic=True)[0], rtol=1e-6)
+
+
+def test_cost_value_quantiles_refuses_a_model_without_cost_critic(tmp_path, monkeypatch):
+    from sb3_dsach import DSAC
+
+    cq = _load("cost_value_quantiles")
+    path = tmp_path / "dsac.zip"
+    DSAC("MlpPolicy", "multilane-v0", policy_kwargs={"net_arch": [8]}, buffer_size=10, seed=0).save(path)
+    monkeypatch.setattr("sys.argv", ["cost_value_quantiles.py", str(path)])
+    with pytest.raises(SystemExit, match="dsac.zip has no cost critic"):
+        cq.main()
