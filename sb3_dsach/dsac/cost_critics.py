@@ -21,7 +21,36 @@ from sb3_dsach.dsac.dsac import DSAC, weighted_mean
 from sb3_dsach.dsac.policies import COST_CRITIC_CHOICES, DSACHMultiInputPolicy, DSACHPolicy
 from sb3_dsach.replay.cost_buffers import CostDictReplayBuffer, CostReplayBuffer
 
-__all__ = ["ActorGradients", "CostCriticDSAC"]
+__all__ = ["ActorGradients", "CostCriticDSAC", "statewise_action_gradients"]
+
+
+def statewise_action_gradients(
+    dq_r: th.Tensor, dq_c: th.Tensor, over: th.Tensor
+) -> tuple[th.Tensor, th.Tensor]:
+    """Split the actor's action gradients by state: the cost acts alone where it is over budget.
+
+    A state over its budget (``over`` true) keeps only its cost row, rescaled to the length of
+    its own reward row (``dq_c[s] * ||dq_r[s]|| / ||dq_c[s]||``, 0 where ``dq_c[s] = 0``); a
+    state within its budget keeps only its reward row. So every state's action gradient has the
+    reward side's size, and in a dangerous state it points where the cost critic says, however
+    small the cost's action gradients are beside the reward's.
+
+    :param dq_r: reward-side action gradients ``(batch, act_dim)``
+    :param dq_c: cost-side action gradients ``(batch, act_dim)``
+    :param over: ``(batch,)`` booleans, the states whose ``Q_c`` is above the budget
+    :return: the new ``(dq_r, dq_c)``, disjoint by state
+    """
+    if dq_r.shape != dq_c.shape or over.numel() != dq_r.shape[0]:
+        raise ValueError(
+            f"dq_r {tuple(dq_r.shape)}, dq_c {tuple(dq_c.shape)} and over {tuple(over.shape)} do not match"
+        )
+    mask = over.reshape(-1, *([1] * (dq_r.dim() - 1))).to(dq_r.dtype)
+    with th.no_grad():
+        dims = tuple(range(1, dq_r.dim()))
+        norm_r = th.linalg.vector_norm(dq_r, dim=dims, keepdim=True)
+        norm_c = th.linalg.vector_norm(dq_c, dim=dims, keepdim=True)
+        scale = th.where(norm_c > 0, norm_r / norm_c.clamp_min(1e-30), th.zeros_like(norm_c))
+    return dq_r * (1.0 - mask), dq_c * (scale * mask)
 
 
 class ActorGradients(NamedTuple):
@@ -144,6 +173,7 @@ class CostCriticDSAC(DSAC):
         cost_threshold: float | None = None,
         normalize_cost: bool = False,
         weights: th.Tensor | None = None,
+        statewise: bool = False,
     ) -> ActorGradients:
         """Flattened ``g_r = grad mean(alpha log pi - Q_r)`` and ``g_c = grad mean(Q_c)`` at states ``obs``.
 
@@ -161,7 +191,13 @@ class CostCriticDSAC(DSAC):
         :param weights: per-state weights ``(batch,)`` of mean 1 (the prioritized replay's importance
             weights, see ``DSAC._actor_weights``): every mean over the batch becomes a weighted one,
             for ``g_r`` and ``g_c`` alike (``None``: uniform)
+        :param statewise: with a ``cost_threshold``, split the batch by state
+            (:func:`statewise_action_gradients`): ``g_r`` from the states within the budget (and
+            the entropy term of all), ``g_c`` from those over it, each cost row rescaled to its
+            state's reward row (``normalize_cost`` is then not applied)
         """
+        if statewise and cost_threshold is None:
+            raise ValueError("statewise=True needs a cost_threshold (the budget that marks a state as over)")
         ent_coef = self._ent_coef() if ent_coef is None else ent_coef
         actions_pi, log_prob = self.actor.action_log_prob(obs)
         n, batch = self.policy.n_critics, actions_pi.shape[0]
@@ -174,7 +210,7 @@ class CostCriticDSAC(DSAC):
         # d(-mean_w Q_r)/da, d(mean_w Q_c)/da (per-state rows scaled by w / batch)
         dq_r, dq_c = th.autograd.grad(weighted_mean(q_c, w) - weighted_mean(q_r, w), [a_r, a_c])
         extra_logs: dict[str, th.Tensor] = {}
-        if normalize_cost:
+        if normalize_cost and not statewise:
             with th.no_grad():
                 norm_c = th.linalg.vector_norm(dq_c)
                 scale = th.where(norm_c > 0, th.linalg.vector_norm(dq_r) / norm_c.clamp_min(1e-30), 0.0)
@@ -182,8 +218,13 @@ class CostCriticDSAC(DSAC):
             extra_logs["cost_grad_scale"] = scale
         if cost_threshold is not None:
             with th.no_grad():
-                over = (q_c.detach() > cost_threshold).to(dq_c.dtype)  # d mean(relu(Q_c - d))/da = 1[Q_c > d] dQ_c/da
-            dq_c = dq_c * over.reshape(-1, *([1] * (dq_c.dim() - 1)))
+                over = (q_c.detach() > cost_threshold).to(
+                    dq_c.dtype
+                )  # d mean(relu(Q_c - d))/da = 1[Q_c > d] dQ_c/da
+            if statewise:
+                dq_r, dq_c = statewise_action_gradients(dq_r, dq_c, over.reshape(-1) > 0)
+            else:
+                dq_c = dq_c * over.reshape(-1, *([1] * (dq_c.dim() - 1)))
             extra_logs["cost_over_budget"] = over.mean()
 
         params = self._actor_params

@@ -63,6 +63,15 @@ class DSACH(CostCriticDSAC):
         ``cost_weight`` weighs the two sides independently of the reward's and the cost's
         scales. Off by default: it also erases how much reward a unit of cost is worth, and on
         Pendulum it stalls the swing-up (docs/algorithm.md); ``False``: the paper's raw ``g_c``
+    :param cost_gradient_scope: where the budget acts. ``"batch"`` (default, and the paper's
+        form when ``cost_budget=None``): ``g_r`` and ``g_c`` are gradients of batch means, the
+        harmonic solve weighs them once for the whole batch. ``"state"`` (beyond the paper, needs
+        a ``cost_budget``): each state in the batch speaks for one side only, a state over its
+        budget for the cost, with its cost action gradient rescaled to the length of its reward
+        action gradient, a state within it for the reward
+        (:func:`sb3_dsach.dsac.cost_critics.statewise_action_gradients`); the harmonic solve then
+        combines the two. A dangerous state is then pushed where the cost critic says, however
+        small ``dQ_c/da`` is beside ``dQ_r/da``
     :param learning_rate: the critics' learning rate (default 3e-4, SB3 SAC's; paper: 1e-4)
     :param actor_learning_rate: the actor's learning rate (3e-4)
     :param alpha_learning_rate: the temperature's learning rate (3e-4)
@@ -82,6 +91,7 @@ class DSACH(CostCriticDSAC):
         cost_budget: float | None = 0.1,
         normalize_cost: bool = True,
         normalize_cost_gradient: bool = False,
+        cost_gradient_scope: str = "batch",
         learning_rate: float | Schedule = 3e-4,
         actor_learning_rate: float | Schedule = 3e-4,
         alpha_learning_rate: float | Schedule = 3e-4,
@@ -105,6 +115,7 @@ class DSACH(CostCriticDSAC):
         self.cost_budget = cost_budget
         self.normalize_cost = normalize_cost
         self.normalize_cost_gradient = normalize_cost_gradient
+        self.cost_gradient_scope = cost_gradient_scope
         #: largest ``|info["cost"]|`` collected so far (the unit of ``cost_budget``)
         self.cost_scale = 0.0
         if _init_setup_model:
@@ -132,6 +143,16 @@ class DSACH(CostCriticDSAC):
         for name in ("normalize_cost", "normalize_cost_gradient"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        scope = self.cost_gradient_scope
+        if scope not in ("batch", "state"):
+            raise ValueError(f"cost_gradient_scope must be 'batch' or 'state', got {scope!r}")
+        if scope == "state" and budget is None:
+            raise ValueError("cost_gradient_scope='state' needs a cost_budget (got cost_budget=None)")
+        if scope == "state" and self.normalize_cost_gradient:
+            raise ValueError(
+                "cost_gradient_scope='state' rescales the cost gradient per state; "
+                "set normalize_cost_gradient=False (got True)"
+            )
 
     def _update_info_buffer(self, infos: list[dict[str, Any]], dones: np.ndarray | None = None) -> None:
         """SB3's episode statistics, plus the running ``cost_scale = max |info["cost"]|`` (host side, no sync)."""
@@ -202,6 +223,7 @@ class DSACH(CostCriticDSAC):
             cost_threshold=self.cost_threshold(),
             normalize_cost=bool(getattr(self, "normalize_cost_gradient", False)),
             weights=weights,
+            statewise=getattr(self, "cost_gradient_scope", "batch") == "state",
         )
         solution = solve_harmonic(
             g_r,
