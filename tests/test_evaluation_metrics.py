@@ -48,6 +48,7 @@ def make_episode(episode, n_steps, outcome, speed=10.0, e_y=0.0, e_phi=0.0, e_v=
                 "pref_left": None,
                 "pref_keep": None,
                 "pref_right": None,
+                "shielded": False,
                 "n_vehicles": 0,
                 "crashed": last and outcome == "collision",
                 "out_of_area": last and outcome == "out_of_area",

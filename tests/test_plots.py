@@ -94,6 +94,7 @@ def synthetic_eval(tmp_path, n_steps=600):
                 "pref_left": None,
                 "pref_keep": None,
                 "pref_right": None,
+                "shielded": False,
                 "n_vehicles": 0,
                 "crashed": False,
                 "out_of_area": False,

@@ -49,10 +49,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--selection-cost-weight", "--cost-weight", dest="selection_cost_weight", type=float, default=None,
         help="lambda of the lane ranking Q_r - lambda Q_c (default: the model's, DSAC-H's cost_weight)",
     )  # fmt: skip
+    parser.add_argument(
+        "--cost-shield", type=float, default=None, metavar="B",
+        help="veto the policy's action when the cost critic expects more than B (units of the largest "
+        "cost trained on) and take the best safe longitudinal action instead (beyond the paper; DSAC-H, DSACLag)",
+    )  # fmt: skip
     add_model_run_arguments(parser)
     add_progress_argument(parser)
     return parser
-
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -79,6 +83,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         model, model_name = model_from_args(args, parser)
         algo = algorithm_name(model)
+    if args.cost_shield is not None:
+        if args.scripted is not None:
+            parser.error("--cost-shield needs a model with a cost critic, not --scripted")
+        from sb3_dsach.workflow.cost_shield import CostShield
+
+        try:
+            model = CostShield(model, args.cost_shield)
+        except ValueError as err:
+            raise SystemExit(f"--cost-shield {args.cost_shield!r}: {err}") from None
     config = evaluation_config(args.long_route, args.env_config)
     start = time.time()
     result = evaluate_policy_scenarios(
@@ -98,6 +111,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "algo": algo,
         "seeds": [held_out_seeds(args.episodes, args.seed_base)[0], args.seed_base + args.episodes - 1],
         "reference_selection": not args.no_reference_selection,
+        "cost_shield_budget": args.cost_shield,
         "env_config": config,
         "wall_time_s": round(time.time() - start, 2),
     }

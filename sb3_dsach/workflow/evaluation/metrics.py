@@ -46,6 +46,11 @@ def _p95(values: np.ndarray) -> float:
     return float(np.percentile(values, 95.0))
 
 
+def _flag(value: Any) -> bool:
+    """A boolean step field, from a record or from a steps.csv row ("True" / "False")."""
+    return value in (True, 1, "True", "true", "1")
+
+
 def compute_metrics(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """Metrics of a set of evaluation episodes from their per-step records.
 
@@ -86,6 +91,7 @@ def compute_metrics(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "mean_abs_heading_error": float(np.abs(e_phi).mean()),
         "p95_abs_heading_error": _p95(np.abs(e_phi)),
         "mean_cost_per_step": float(cost.mean()),
+        "shielded_step_share": float(np.mean([_flag(r.get("shielded", False)) for r in records])),
         "mean_episode_return": float(np.mean([sum(float(r["reward"]) for r in ep) for ep in episodes])),
     }
     metrics["per_episode"] = [
@@ -118,6 +124,7 @@ _SUMMARY_ROWS = (
     ("mean_abs_heading_error", "mean |e_phi| [rad]", "{:.4f}"),
     ("p95_abs_heading_error", "p95 |e_phi| [rad]", "{:.4f}"),
     ("mean_cost_per_step", "mean cost / step", "{:.4f}"),
+    ("shielded_step_share", "shielded steps", "{:.3f}"),
 )
 
 
@@ -125,7 +132,6 @@ def format_metrics(metrics: dict[str, Any]) -> str:
     """The summary table printed by ``evaluate``."""
     lines = []
     for key, label, fmt in _SUMMARY_ROWS:
-        value = metrics[key]
+        value = metrics.get(key)
         lines.append(f"  {label:<24} {'n/a' if value is None else fmt.format(value)}")
     return "\n".join(lines)
-

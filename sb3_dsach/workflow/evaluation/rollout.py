@@ -30,6 +30,7 @@ STEP_FIELDS = (
     "pref_left",
     "pref_keep",
     "pref_right",
+    "shielded",
     "n_vehicles",
     "crashed",
     "out_of_area",
@@ -112,6 +113,7 @@ def rollout_episode(
                 "pref_left": values["left"],
                 "pref_keep": values["keep"],
                 "pref_right": values["right"],
+                "shielded": bool(getattr(agent, "last_shielded", False)),  # a cost shield replaced the action
                 "n_vehicles": int(getattr(env.unwrapped, "n_vehicles", -1)),
                 "crashed": bool(info.get("crashed", False)),
                 "out_of_area": bool(info.get("out_of_area", False)),
@@ -124,4 +126,3 @@ def rollout_episode(
             on_step(records[-1])
         if terminated or truncated or hit_limit:
             return records
-

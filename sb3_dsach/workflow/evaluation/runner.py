@@ -14,6 +14,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
+from sb3_dsach.workflow.cost_shield import CostShield
 from sb3_dsach.workflow.evaluation.metrics import compute_metrics
 from sb3_dsach.workflow.evaluation.rollout import Agent, rollout_episode
 from sb3_dsach.workflow.evaluation.scenarios import ENV_ID, evaluation_config, held_out_seeds, make_env
@@ -28,7 +29,6 @@ class EvaluationResult:
 
     metrics: dict[str, Any]
     records: list[dict[str, Any]] = field(repr=False)
-
 
 
 def _wants_selection(agent: Agent, reference_selection: bool) -> bool:
@@ -50,7 +50,12 @@ def _worker_init(agent_blob: tuple[str, Any], env_id: str, config: dict[str, Any
 
     torch.set_num_threads(1)
     kind, payload = agent_blob
+    budget = None
+    if kind == "shield":  # a cost-shielded model: rebuild the model, then its shield
+        kind, payload, budget, grid = payload
     agent = load_model(io.BytesIO(payload), algo=kind) if kind != "callable" else payload
+    if budget is not None:
+        agent = CostShield(agent, budget, grid)
     _WORKER["agent"] = agent
     _WORKER["env"] = make_env(env_id, config)
     _bind(agent, _WORKER["env"])
@@ -65,6 +70,9 @@ def _worker_run(job: tuple[int, int, int | None]) -> list[dict[str, Any]]:
 
 def _agent_blob(agent: Agent) -> tuple[str, Any]:
     """Something a spawned worker can rebuild the agent from."""
+    if isinstance(agent, CostShield):
+        kind, payload = _agent_blob(agent.model)
+        return ("shield", (kind, payload, agent.budget, tuple(float(g) for g in agent.grid)))
     if hasattr(agent, "save") and hasattr(agent, "policy"):
         buffer = io.BytesIO()
         agent.save(buffer)  # SB3 zip, without the replay buffer
@@ -120,7 +128,9 @@ def evaluate_policy_scenarios(
             env = make_env(env_id, config) if own_env else env
             _bind(agent, env)
             selector = (
-                ReferenceSelector(agent, selection_period, hysteresis, selection_cost_weight) if selection else None
+                ReferenceSelector(agent, selection_period, hysteresis, selection_cost_weight)
+                if selection
+                else None
             )
             try:
                 done_km = 0.0
@@ -161,4 +171,3 @@ def evaluate_policy_scenarios(
         bar.close()
     records = [r for ep in per_episode for r in ep]
     return EvaluationResult(metrics=compute_metrics(records), records=records)
-
