@@ -117,3 +117,20 @@ def test_evaluate_cli_cost_shield(model: DSACH, tmp_path, capsys) -> None:
         SystemExit, match=r"--cost-shield -0.5: cost shield budget must be a finite number >= 0"
     ):
         main([*args, "--cost-shield", "-0.5"])
+
+
+def test_record_cli_takes_the_cost_shield(tmp_path, monkeypatch, model: DSACH) -> None:
+    from sb3_dsach.workflow import video
+
+    seen = {}
+
+    def fake_record(agent, out, **kwargs):
+        seen["agent"] = agent
+        return {"videos": [], "frames": [], "episodes": []}
+
+    monkeypatch.setattr(video, "record_videos", fake_record)
+    model.save(tmp_path / "m.zip")
+    assert video.main([str(tmp_path / "m.zip"), "--out", str(tmp_path / "v"), "--cost-shield", "0.3"]) == 0
+    assert isinstance(seen["agent"], CostShield) and seen["agent"].budget == 0.3
+    assert video.main([str(tmp_path / "m.zip"), "--out", str(tmp_path / "v")]) == 0
+    assert not isinstance(seen["agent"], CostShield)

@@ -77,6 +77,27 @@ def model_from_args(args: argparse.Namespace, parser: argparse.ArgumentParser) -
     return load_model(args.model, args.algo, args.device), os.fspath(args.model)
 
 
+def add_cost_shield_argument(parser: argparse.ArgumentParser) -> None:
+    """``--cost-shield B`` (evaluate, record): the deployment cost shield of :mod:`sb3_dsach.workflow.cost_shield`."""
+    parser.add_argument(
+        "--cost-shield", type=float, default=None, metavar="B",
+        help="veto the policy's action when the cost critic expects more than B (units of the largest "
+        "cost trained on) and take the best safe longitudinal action instead (beyond the paper; DSAC-H, DSACLag)",
+    )  # fmt: skip
+
+
+def shield_from_args(model: Any, args: argparse.Namespace) -> Any:
+    """The model, wrapped in a :class:`~sb3_dsach.workflow.cost_shield.CostShield` when ``--cost-shield`` is given."""
+    if args.cost_shield is None:
+        return model
+    from sb3_dsach.workflow.cost_shield import CostShield
+
+    try:
+        return CostShield(model, args.cost_shield)
+    except ValueError as err:
+        raise SystemExit(f"--cost-shield {args.cost_shield!r}: {err}") from None
+
+
 def run_command(prog: str, main: Callable[[Sequence[str]], int | None], argv: Sequence[str]) -> int:
     """``main(argv)``; a usage error becomes ``prog: error: <message>`` on stderr and status 2."""
     try:

@@ -18,7 +18,12 @@ from typing import Any
 
 import numpy as np
 
-from sb3_dsach.workflow.cli_options import add_model_run_arguments, model_from_args
+from sb3_dsach.workflow.cli_options import (
+    add_cost_shield_argument,
+    add_model_run_arguments,
+    model_from_args,
+    shield_from_args,
+)
 from sb3_dsach.workflow.evaluation import (
     ENV_ID,
     compute_metrics,
@@ -133,6 +138,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", required=True, help="output directory")
     parser.add_argument("--no-reference-selection", action="store_true", help="no action preferences / bars")
     parser.add_argument("--frame-every", type=int, default=100, help="save every N-th frame as PNG")
+    add_cost_shield_argument(parser)
     add_model_run_arguments(parser)
     return parser
 
@@ -145,6 +151,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     torch.set_num_threads(args.threads)  # more threads only add OpenMP overhead for batch-1 inference
     model, _ = model_from_args(args, parser)
+    model = shield_from_args(model, args)
     result = record_videos(
         model,
         args.out,

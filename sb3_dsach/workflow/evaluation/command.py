@@ -7,7 +7,13 @@ import sys
 import time
 from collections.abc import Sequence
 
-from sb3_dsach.workflow.cli_options import add_model_run_arguments, add_progress_argument, model_from_args
+from sb3_dsach.workflow.cli_options import (
+    add_cost_shield_argument,
+    add_model_run_arguments,
+    add_progress_argument,
+    model_from_args,
+    shield_from_args,
+)
 from sb3_dsach.workflow.evaluation.metrics import format_metrics
 from sb3_dsach.workflow.evaluation.results import write_results
 from sb3_dsach.workflow.evaluation.runner import evaluate_policy_scenarios
@@ -49,11 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--selection-cost-weight", "--cost-weight", dest="selection_cost_weight", type=float, default=None,
         help="lambda of the lane ranking Q_r - lambda Q_c (default: the model's, DSAC-H's cost_weight)",
     )  # fmt: skip
-    parser.add_argument(
-        "--cost-shield", type=float, default=None, metavar="B",
-        help="veto the policy's action when the cost critic expects more than B (units of the largest "
-        "cost trained on) and take the best safe longitudinal action instead (beyond the paper; DSAC-H, DSACLag)",
-    )  # fmt: skip
+    add_cost_shield_argument(parser)
     add_model_run_arguments(parser)
     add_progress_argument(parser)
     return parser
@@ -83,15 +85,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         model, model_name = model_from_args(args, parser)
         algo = algorithm_name(model)
-    if args.cost_shield is not None:
-        if args.scripted is not None:
-            parser.error("--cost-shield needs a model with a cost critic, not --scripted")
-        from sb3_dsach.workflow.cost_shield import CostShield
-
-        try:
-            model = CostShield(model, args.cost_shield)
-        except ValueError as err:
-            raise SystemExit(f"--cost-shield {args.cost_shield!r}: {err}") from None
+    if args.cost_shield is not None and args.scripted is not None:
+        parser.error("--cost-shield needs a model with a cost critic, not --scripted")
+    model = shield_from_args(model, args)
     config = evaluation_config(args.long_route, args.env_config)
     start = time.time()
     result = evaluate_policy_scenarios(
