@@ -134,3 +134,13 @@ def test_record_cli_takes_the_cost_shield(tmp_path, monkeypatch, model: DSACH) -
     assert isinstance(seen["agent"], CostShield) and seen["agent"].budget == 0.3
     assert video.main([str(tmp_path / "m.zip"), "--out", str(tmp_path / "v")]) == 0
     assert not isinstance(seen["agent"], CostShield)
+
+
+def test_the_printed_table_shows_shielded_steps_only_with_a_shield(model: DSACH) -> None:
+    from sb3_dsach.workflow.evaluation import evaluate_policy_scenarios, evaluation_config, format_metrics
+
+    config = evaluation_config(overrides={"duration": 2.0})
+    metrics = evaluate_policy_scenarios(model, n_episodes=1, env_config=config, progress=False).metrics
+    assert metrics["shielded_step_share"] == 0.0
+    assert "shielded steps" not in format_metrics(metrics)
+    assert "shielded steps           0.000" in format_metrics(metrics, shielded=True)

@@ -113,6 +113,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     }
     paths = write_results(result, args.out, extra)
     print(f"Evaluation of {model_name} on {args.episodes} held-out scenarios:")
-    print(format_metrics(result.metrics))
+    print(format_metrics(result.metrics, shielded=args.cost_shield is not None))
     print(f"wrote {paths['metrics']} and {paths['steps']}")
     return 0

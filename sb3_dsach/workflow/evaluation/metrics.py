@@ -124,14 +124,14 @@ _SUMMARY_ROWS = (
     ("mean_abs_heading_error", "mean |e_phi| [rad]", "{:.4f}"),
     ("p95_abs_heading_error", "p95 |e_phi| [rad]", "{:.4f}"),
     ("mean_cost_per_step", "mean cost / step", "{:.4f}"),
-    ("shielded_step_share", "shielded steps", "{:.3f}"),
 )
 
 
-def format_metrics(metrics: dict[str, Any]) -> str:
-    """The summary table printed by ``evaluate``."""
+def format_metrics(metrics: dict[str, Any], shielded: bool = False) -> str:
+    """The summary table printed by ``evaluate`` (``shielded``: with the share of shielded steps)."""
     lines = []
-    for key, label, fmt in _SUMMARY_ROWS:
+    rows = _SUMMARY_ROWS + ((("shielded_step_share", "shielded steps", "{:.3f}"),) if shielded else ())
+    for key, label, fmt in rows:
         value = metrics.get(key)
         lines.append(f"  {label:<24} {'n/a' if value is None else fmt.format(value)}")
     return "\n".join(lines)
