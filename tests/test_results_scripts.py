@@ -226,3 +226,19 @@ def test_cost_value_quantiles_refuses_a_model_without_cost_critic(tmp_path, monk
     monkeypatch.setattr("sys.argv", ["cost_value_quantiles.py", str(path)])
     with pytest.raises(SystemExit, match="dsac.zip has no cost critic"):
         cq.main()
+
+
+def test_shield_table_counts_the_first_routes_and_tests_the_split():
+    table = _load("shield_table")
+    per_episode = [
+        {"episode": 2, "outcome": "collision", "distance_m": 5000.0},
+        {"episode": 0, "outcome": "arrival", "distance_m": 12000.0},
+        {"episode": 1, "outcome": "collision", "distance_m": 3000.0},
+    ]
+    assert table.first_routes({"per_episode": per_episode}, n=2) == (1, 15.0)
+    assert table.first_routes({"episodes": 2, "collision_rate": 0.5, "km_driven": 20.0}, n=2) == (1, 20.0)
+    with pytest.raises(ValueError, match="only 3 long-route episodes, need 4"):
+        table.first_routes({"per_episode": per_episode}, n=4)
+    assert table.binomial_tail(0, 3, 0.5) == pytest.approx(0.125)
+    assert table.binomial_tail(3, 3, 0.3) == pytest.approx(1.0)
+    assert table.long_cell((5, 200.0)) == "5 in 200 km (25)" and table.long_cell(None) == "-"

@@ -17,6 +17,7 @@ T = R / "full_budget_tuned"
 W = R / "warm_start_rho_sg"  # sixth session: the shipped model trained on, empty replay buffer
 U = R / "warm_start_unsaturated"  # seventh session: the same with rho_sg 60, d_sg 30
 V = R / "warm_start_round2"  # eighth session: the seventh session's shipped model trained on
+C = R / "cost_shield"  # ninth session: the same start, the cost side per state (cost_gradient_scope='state')
 #: the metrics files of a warm-start run's folder, in the columns' order
 RUN_FILES = ("val_short_metrics", "val_long_metrics", "heldout_short_metrics", "heldout_long_metrics", "val_safe_gap")
 
@@ -46,6 +47,8 @@ MODELS = [
     _run_row(f"8: shipped 2026-12-18 + 0.4e6, same config, seed {seed}", V / f"r2_seed{seed}") for seed in (0, 1)
 ] + [
     _run_row(f"8: shipped 2026-12-18 + 0.3e6, cost budget 0.6, seed {seed}", V / f"b06_seed{seed}") for seed in (0, 1)
+] + [
+    _run_row(f"9: shipped 2026-12-18 + 0.3e6, state-wise cost, budget 0.7, seed {seed}", C / f"sw07_seed{seed}") for seed in (0, 1)
 ]  # fmt: skip
 
 
