@@ -2,7 +2,8 @@
 
     python docs/results/scripts/shield_table.py
 
-For each of the two seventh-session models (us60 seed 0, and seed 1 = the shipped agent) the
+For each of the two seventh-session models (us60 seed 0, and seed 1 = the shipped agent), and
+for this session's sw07 seed 0 (the state-wise cost fine-tune of seed 1), the
 unshielded and the shielded (``evaluate --cost-shield 0.7``) results on the same scenarios:
 validation 50 short scenarios, the first 20 validation long routes, held-out 50 short scenarios
 and the first 20 held-out long routes. The unshielded long-route cells are the first 20
@@ -21,13 +22,17 @@ R = Path(__file__).resolve().parents[1]
 U = R / "warm_start_unsaturated"  # the unshielded runs of the seventh session
 S = R / "cost_shield"  # this session's shielded runs
 
-#: (seed, arm) -> files of (val short, val long, held-out short, held-out long)
+#: (model, arm) -> files of (val short, val long, held-out short, held-out long); only the
+#: us60 rows enter the pooled line
 RUNS = {
-    (seed, "none"): tuple(U / f"sg60d30_seed{seed}" / f"{name}_metrics.json" for name in ("val_short", "val_long", "heldout_short", "heldout_long"))
+    (f"us60 seed {seed}", "none"): tuple(U / f"sg60d30_seed{seed}" / f"{name}_metrics.json" for name in ("val_short", "val_long", "heldout_short", "heldout_long"))
     for seed in (0, 1)
 } | {
-    (seed, "shield 0.7"): tuple(S / f"s{seed}_b07_{name}" / "metrics.json" for name in ("val_short", "val_long20", "heldout_short", "heldout_long20"))
+    (f"us60 seed {seed}", "shield 0.7"): tuple(S / f"s{seed}_b07_{name}" / "metrics.json" for name in ("val_short", "val_long20", "heldout_short", "heldout_long20"))
     for seed in (0, 1)
+} | {
+    ("sw07 seed 0", "none"): tuple(S / "sw07_seed0" / f"{name}_metrics.json" for name in ("val_short", "val_long", "heldout_short", "heldout_long")),
+    ("sw07 seed 0", "shield 0.7"): tuple(S / f"sw07s0_b07_{name}" / "metrics.json" for name in ("val_short", "val_long20", "heldout_short", "heldout_long20")),
 }  # fmt: skip
 LONG_EPISODES = 20
 
@@ -74,17 +79,17 @@ def main() -> None:
     )
     print("|---|---|---|---|---|---|---|")
     pooled = {}
-    for seed in (0, 1):
+    for model in ("us60 seed 0", "us60 seed 1", "sw07 seed 0"):
         for arm in ("none", "shield 0.7"):
-            vs, vl, hs, hl = (load(p) for p in RUNS[(seed, arm)])
+            vs, vl, hs, hl = (load(p) for p in RUNS[(model, arm)])
             val_long = first_routes(vl)
-            if val_long is not None:
+            if val_long is not None and model.startswith("us60"):
                 c0, k0 = pooled.get(arm, (0, 0.0))
                 pooled[arm] = (c0 + val_long[0], k0 + val_long[1])
             share = (
                 f"{vs['shielded_step_share']:.3f}" if vs is not None and "shielded_step_share" in vs else "-"
             )
-            name = f"us60 seed {seed}" + (" (shipped)" if seed == 1 else "")
+            name = model + (" (shipped)" if model == "us60 seed 1" else "")
             print(
                 f"| {name} | {arm} | {short_cell(vs)} | {long_cell(val_long)} | {short_cell(hs)} | {long_cell(first_routes(hl))} | {share} |"
             )
