@@ -217,10 +217,8 @@ class CostCriticDSAC(DSAC):
             dq_c = dq_c * scale
             extra_logs["cost_grad_scale"] = scale
         if cost_threshold is not None:
-            with th.no_grad():
-                over = (q_c.detach() > cost_threshold).to(
-                    dq_c.dtype
-                )  # d mean(relu(Q_c - d))/da = 1[Q_c > d] dQ_c/da
+            with th.no_grad():  # d mean(relu(Q_c - d))/da = 1[Q_c > d] dQ_c/da
+                over = (q_c.detach() > cost_threshold).to(dq_c.dtype)
             if statewise:
                 dq_r, dq_c = statewise_action_gradients(dq_r, dq_c, over.reshape(-1) > 0)
             else:

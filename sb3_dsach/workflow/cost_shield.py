@@ -51,7 +51,8 @@ class CostShield:
 
     :param model: a DSACH or DSACLag (a policy with ``reward_value`` and ``cost_value``)
     :param budget: the budget ``d`` in units of the largest per-step cost the model was trained
-        with (``cost_scale``, as DSACH's ``cost_budget``); >= 0
+        with (``cost_scale``, as DSACH's ``cost_budget``; the critic's own units for a model
+        without a ``cost_scale``, e.g. DSACLag); >= 0
     :param grid: the longitudinal actions ``a[0]`` (policy scale, in [-1, 1]) to choose from
     """
 
@@ -107,7 +108,10 @@ class CostShield:
         cand = np.repeat(scaled[:, None, :], k, axis=1)
         cand[:, 1:, 0] = self.grid
         with th.no_grad():
-            o = obs_tensor.repeat_interleave(k, dim=0)
+            if isinstance(obs_tensor, dict):  # Dict observations (MultiInputPolicy)
+                o = {key: value.repeat_interleave(k, dim=0) for key, value in obs_tensor.items()}
+            else:
+                o = obs_tensor.repeat_interleave(k, dim=0)
             a = th.as_tensor(cand.reshape(n * k, -1), device=policy.device)
             mean, _ = policy.critic(o, a)  # every twin, reward and cost, in one forward
             q_r = policy.reward_q(mean).reshape(n, k).cpu().numpy()
