@@ -89,7 +89,9 @@ def main() -> None:
             share = (
                 f"{vs['shielded_step_share']:.3f}" if vs is not None and "shielded_step_share" in vs else "-"
             )
-            name = model + (" (shipped)" if model == "us60 seed 1" else "")
+            name = model + {"us60 seed 1": " (shipped before sw07)", "sw07 seed 0": " (shipped)"}.get(
+                model, ""
+            )
             print(
                 f"| {name} | {arm} | {short_cell(vs)} | {long_cell(val_long)} | {short_cell(hs)} | {long_cell(first_routes(hl))} | {share} |"
             )
@@ -97,7 +99,7 @@ def main() -> None:
         (cn, kn), (cs, ks) = pooled["none"], pooled["shield 0.7"]
         p = binomial_tail(cs, cn + cs, ks / (kn + ks))
         print(
-            f"\nvalidation long routes, both seeds: none {cn} in {kn:.0f} km ({1000 * cn / kn:.0f} per 1000 km), "
+            f"\nvalidation long routes, both us60 seeds: none {cn} in {kn:.0f} km ({1000 * cn / kn:.0f} per 1000 km), "
             f"shield 0.7 {cs} in {ks:.0f} km ({1000 * cs / ks:.0f}); one-sided binomial p = {p:.3f}"
         )
 
