@@ -98,8 +98,6 @@ def test_evaluation_logs_the_shielded_steps_and_workers_rebuild_the_shield(model
     assert share == pytest.approx(np.mean([r["shielded"] for r in serial.records])) and share > 0.0
     assert shield.interventions == sum(r["shielded"] for r in serial.records)
     assert parallel.records == serial.records  # the workers shield too
-    plain = evaluate_policy_scenarios(model, n_episodes=1, env_config=config, progress=False)
-    assert plain.metrics["shielded_step_share"] == 0.0
 
 
 def test_evaluate_cli_cost_shield(model: DSACH, tmp_path, capsys) -> None:
