@@ -217,13 +217,12 @@ class CostCriticDSAC(DSAC):
             dq_c = dq_c * scale
             extra_logs["cost_grad_scale"] = scale
         if cost_threshold is not None:
-            with th.no_grad():  # d mean(relu(Q_c - d))/da = 1[Q_c > d] dQ_c/da
-                over = (q_c.detach() > cost_threshold).to(dq_c.dtype)
+            over = q_c.detach().reshape(-1) > cost_threshold  # per state: Q_c over the budget
             if statewise:
-                dq_r, dq_c = statewise_action_gradients(dq_r, dq_c, over.reshape(-1) > 0)
-            else:
-                dq_c = dq_c * over.reshape(-1, *([1] * (dq_c.dim() - 1)))
-            extra_logs["cost_over_budget"] = over.mean()
+                dq_r, dq_c = statewise_action_gradients(dq_r, dq_c, over)
+            else:  # d mean(relu(Q_c - d))/da = 1[Q_c > d] dQ_c/da
+                dq_c = dq_c * over.to(dq_c.dtype).reshape(-1, *([1] * (dq_c.dim() - 1)))
+            extra_logs["cost_over_budget"] = over.to(dq_c.dtype).mean()
 
         params = self._actor_params
         d_log_prob = (ent_coef / batch) * w  # d mean_w(alpha log pi) / d log pi

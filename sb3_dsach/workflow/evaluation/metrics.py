@@ -46,11 +46,6 @@ def _p95(values: np.ndarray) -> float:
     return float(np.percentile(values, 95.0))
 
 
-def _flag(value: Any) -> bool:
-    """A boolean step field, from a record or from a steps.csv row ("True" / "False")."""
-    return value in (True, 1, "True", "true", "1")
-
-
 def compute_metrics(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """Metrics of a set of evaluation episodes from their per-step records.
 
@@ -91,7 +86,7 @@ def compute_metrics(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "mean_abs_heading_error": float(np.abs(e_phi).mean()),
         "p95_abs_heading_error": _p95(np.abs(e_phi)),
         "mean_cost_per_step": float(cost.mean()),
-        "shielded_step_share": float(np.mean([_flag(r.get("shielded", False)) for r in records])),
+        "shielded_step_share": float(np.mean([bool(r.get("shielded", False)) for r in records])),
         "mean_episode_return": float(np.mean([sum(float(r["reward"]) for r in ep) for ep in episodes])),
     }
     metrics["per_episode"] = [
@@ -132,6 +127,6 @@ def format_metrics(metrics: dict[str, Any], shielded: bool = False) -> str:
     lines = []
     rows = _SUMMARY_ROWS + ((("shielded_step_share", "shielded steps", "{:.3f}"),) if shielded else ())
     for key, label, fmt in rows:
-        value = metrics.get(key)
+        value = metrics[key]
         lines.append(f"  {label:<24} {'n/a' if value is None else fmt.format(value)}")
     return "\n".join(lines)
