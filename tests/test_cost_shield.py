@@ -142,3 +142,11 @@ def test_the_printed_table_shows_shielded_steps_only_with_a_shield(model: DSACH)
     assert metrics["shielded_step_share"] == 0.0
     assert "shielded steps" not in format_metrics(metrics)
     assert "shielded steps           0.000" in format_metrics(metrics, shielded=True)
+
+
+def test_evaluate_cli_refuses_the_shield_for_a_scripted_driver(tmp_path, capsys) -> None:
+    from sb3_dsach.workflow.evaluation.command import main
+
+    with pytest.raises(SystemExit):
+        main(["--scripted", "idm", "--episodes", "1", "--out", str(tmp_path / "ev"), "--cost-shield", "0.5"])
+    assert "--cost-shield needs a model with a cost critic, not --scripted" in capsys.readouterr().err
