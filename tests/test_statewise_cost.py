@@ -1,4 +1,5 @@
-"""DSACH's state-wise cost side (``cost_gradient_scope="state"``): each state speaks for one side."""
+"""DSACH's state-wise cost side (``cost_gradient_scope="state"`` / ``"state_projected"``): each state
+speaks for one side (with the projection: the reward keeps what does not conflict)."""
 
 from __future__ import annotations
 
@@ -38,9 +39,27 @@ def test_rows_are_split_by_state_and_cost_rows_take_the_reward_length() -> None:
         statewise_action_gradients(dq_r, dq_c[:3], over)
 
 
-def actor_grads(model: DSACH, obs: th.Tensor, threshold: float, statewise: bool, seed: int = 3):
+def test_projected_rows_keep_the_reward_part_that_does_not_conflict() -> None:
+    dq_r = th.tensor([[3.0, 4.0], [1.0, 0.0], [-2.0, 1.0], [1.0, 1.0], [2.0, -1.0]])
+    dq_c = th.tensor([[-0.5, 0.0], [0.0, -0.5], [0.0, 0.0], [0.1, 0.0], [0.0, 0.0]])
+    over = th.tensor([True, False, True, True, False])
+    r, c = statewise_action_gradients(dq_r, dq_c, over, project_reward=True)
+    # row 0 conflicts (<dq_r, dq_c> < 0): its component along dq_c goes, the steering part stays;
+    # row 2 has no cost opinion and row 3 agrees with the cost: whole; rows 1 and 4 are within budget
+    th.testing.assert_close(r, th.tensor([[0.0, 4.0], [1.0, 0.0], [-2.0, 1.0], [1.0, 1.0], [2.0, -1.0]]))
+    th.testing.assert_close(c, th.tensor([[-5.0, 0.0], [0.0, 0.0], [0.0, 0.0], [2.0**0.5, 0.0], [0.0, 0.0]]))
+    assert float((r[over] * dq_c[over]).sum(dim=1).min()) >= 0.0  # nothing left that ascends Q_c
+    # the cost rows are those of the plain split
+    th.testing.assert_close(c, statewise_action_gradients(dq_r, dq_c, over)[1])
+
+
+def actor_grads(
+    model: DSACH, obs: th.Tensor, threshold: float, statewise: bool, seed: int = 3, project_reward: bool = False
+):
     th.manual_seed(seed)  # the same reparameterised actions for every call
-    return model.actor_gradients(obs, model._ent_coef(), cost_threshold=threshold, statewise=statewise)
+    return model.actor_gradients(
+        obs, model._ent_coef(), cost_threshold=threshold, statewise=statewise, project_reward=project_reward
+    )
 
 
 def test_within_budget_everywhere_is_the_plain_reward_gradient(trained: DSACH) -> None:
@@ -86,6 +105,46 @@ def test_over_budget_states_give_only_the_rescaled_cost_gradient(trained: DSACH)
     assert th.count_nonzero(g_c) > 0
 
 
+def test_projected_scope_keeps_the_over_budget_states_reward_part(trained: DSACH) -> None:
+    """By hand again, with the over-budget states' reward rows projected instead of dropped."""
+    obs = trained.replay_buffer.sample(32).observations
+    th.manual_seed(3)
+    actions, log_prob = trained.actor.action_log_prob(obs)
+    a = actions.detach().requires_grad_(True)
+    q_r = trained.policy.reward_value(obs, a).reshape(-1)
+    q_c = trained.policy.cost_value(obs, a).reshape(-1)
+    threshold = float(q_c.detach().median())
+    over = q_c.detach() > threshold
+    dq_r = th.autograd.grad(-q_r.mean(), a, retain_graph=True)[0]
+    dq_c = th.autograd.grad(q_c.mean(), a)[0]
+    dot = (dq_r * dq_c).sum(dim=1, keepdim=True)
+    kept = dq_r - dq_c * dot.clamp_max(0.0) / (dq_c * dq_c).sum(dim=1, keepdim=True)
+    rows = th.where(over.unsqueeze(1), kept, dq_r)
+    params = list(trained.actor.parameters())
+    ref_r = th.autograd.grad(
+        [actions, log_prob], params, grad_outputs=[rows, trained._ent_coef() * th.ones_like(log_prob) / len(obs)]
+    )
+    g_r, g_c, _, _ = actor_grads(trained, obs, threshold, statewise=True, project_reward=True)
+    th.testing.assert_close(g_r, th.cat([g.reshape(-1) for g in ref_r]), rtol=1e-4, atol=1e-6)
+    dropped = actor_grads(trained, obs, threshold, statewise=True)
+    th.testing.assert_close(g_c, dropped.cost)  # the cost side is the plain split's
+    assert not th.allclose(g_r, dropped.reward)
+
+
+def test_the_projected_scope_reaches_the_actor_step(monkeypatch) -> None:
+    model = DSACH("MlpPolicy", cost_env(), seed=0, cost_gradient_scope="state_projected", **SMALL)
+    seen = []
+    original = model.actor_gradients
+
+    def spy(*args, **kwargs):
+        seen.append((kwargs["statewise"], kwargs["project_reward"]))
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(model, "actor_gradients", spy)
+    model.learn(80)
+    assert seen and set(seen) == {(True, True)}
+
+
 def test_the_actor_step_uses_the_scope(trained: DSACH) -> None:
     assert trained.cost_gradient_scope == "state"
     batch = DSACH("MlpPolicy", cost_env(), seed=0, **SMALL)
@@ -104,7 +163,14 @@ def test_scope_survives_save_and_load(trained: DSACH, tmp_path) -> None:
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        (dict(cost_gradient_scope="states"), "cost_gradient_scope must be 'batch' or 'state', got 'states'"),
+        (
+            dict(cost_gradient_scope="states"),
+            "cost_gradient_scope must be one of 'batch', 'state', 'state_projected', got 'states'",
+        ),
+        (
+            dict(cost_gradient_scope="state_projected", cost_budget=None),
+            r"cost_gradient_scope='state_projected' needs a cost_budget \(got cost_budget=None\)",
+        ),
         (
             dict(cost_gradient_scope="state", cost_budget=None),
             r"needs a cost_budget \(got cost_budget=None\)",

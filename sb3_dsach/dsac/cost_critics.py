@@ -25,7 +25,7 @@ __all__ = ["ActorGradients", "CostCriticDSAC", "statewise_action_gradients"]
 
 
 def statewise_action_gradients(
-    dq_r: th.Tensor, dq_c: th.Tensor, over: th.Tensor
+    dq_r: th.Tensor, dq_c: th.Tensor, over: th.Tensor, project_reward: bool = False
 ) -> tuple[th.Tensor, th.Tensor]:
     """Split the actor's action gradients by state: the cost acts alone where it is over budget.
 
@@ -37,8 +37,16 @@ def statewise_action_gradients(
 
     :param dq_r: reward-side action gradients ``(batch, act_dim)``
     :param dq_c: cost-side action gradients ``(batch, act_dim)``
+    With ``project_reward``, a state over its budget keeps the part of its reward row that does
+    not work against its cost row (gradient surgery as in PCGrad, Yu et al. 2020, per state):
+    where ``<dq_r[s], dq_c[s]> < 0`` (descending one ascends the other) the reward row loses its
+    component along ``dq_c[s]``, else it stays whole, and it stays whole where ``dq_c[s] = 0``.
+    So what the cost critic has no opinion on (in the multi-lane scene: steering, where its cost
+    surface is flat) is still driven by the reward.
+
     :param over: ``(batch,)`` booleans, the states whose ``Q_c`` is above the budget
-    :return: the new ``(dq_r, dq_c)``, disjoint by state
+    :param project_reward: keep the over-budget states' non-conflicting reward part (else 0)
+    :return: the new ``(dq_r, dq_c)``; disjoint by state unless ``project_reward``
     """
     if dq_r.shape != dq_c.shape or over.numel() != dq_r.shape[0]:
         raise ValueError(
@@ -50,7 +58,13 @@ def statewise_action_gradients(
         norm_r = th.linalg.vector_norm(dq_r, dim=dims, keepdim=True)
         norm_c = th.linalg.vector_norm(dq_c, dim=dims, keepdim=True)
         scale = th.where(norm_c > 0, norm_r / norm_c.clamp_min(1e-30), th.zeros_like(norm_c))
-    return dq_r * (1.0 - mask), dq_c * (scale * mask)
+    if not project_reward:
+        return dq_r * (1.0 - mask), dq_c * (scale * mask)
+    with th.no_grad():
+        dot = (dq_r * dq_c).sum(dim=dims, keepdim=True)
+        # the coefficient of dq_c to remove from dq_r: only where they conflict and dq_c != 0
+        coef = th.where(norm_c > 0, dot.clamp_max(0.0) / (norm_c * norm_c).clamp_min(1e-30), th.zeros_like(dot))
+    return dq_r - dq_c * (coef * mask), dq_c * (scale * mask)
 
 
 class ActorGradients(NamedTuple):
@@ -174,6 +188,7 @@ class CostCriticDSAC(DSAC):
         normalize_cost: bool = False,
         weights: th.Tensor | None = None,
         statewise: bool = False,
+        project_reward: bool = False,
     ) -> ActorGradients:
         """Flattened ``g_r = grad mean(alpha log pi - Q_r)`` and ``g_c = grad mean(Q_c)`` at states ``obs``.
 
@@ -195,6 +210,8 @@ class CostCriticDSAC(DSAC):
             (:func:`statewise_action_gradients`): ``g_r`` from the states within the budget (and
             the entropy term of all), ``g_c`` from those over it, each cost row rescaled to its
             state's reward row (``normalize_cost`` is then not applied)
+        :param project_reward: with ``statewise``, the over-budget states keep the part of their
+            reward row that does not conflict with their cost row (``statewise_action_gradients``)
         """
         if statewise and cost_threshold is None:
             raise ValueError("statewise=True needs a cost_threshold (the budget that marks a state as over)")
@@ -219,7 +236,7 @@ class CostCriticDSAC(DSAC):
         if cost_threshold is not None:
             over = q_c.detach().reshape(-1) > cost_threshold  # per state: Q_c over the budget
             if statewise:
-                dq_r, dq_c = statewise_action_gradients(dq_r, dq_c, over)
+                dq_r, dq_c = statewise_action_gradients(dq_r, dq_c, over, project_reward=project_reward)
             else:  # d mean(relu(Q_c - d))/da = 1[Q_c > d] dQ_c/da
                 dq_c = dq_c * over.to(dq_c.dtype).reshape(-1, *([1] * (dq_c.dim() - 1)))
             extra_logs["cost_over_budget"] = over.to(dq_c.dtype).mean()

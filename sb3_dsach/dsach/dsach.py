@@ -13,7 +13,10 @@ from sb3_dsach.dsac.cost_critics import CostCriticDSAC
 from sb3_dsach.dsac.policies import DSACHPolicy
 from sb3_dsach.dsach.harmonic import solve_harmonic
 
-__all__ = ["DSACH"]
+__all__ = ["COST_GRADIENT_SCOPES", "DSACH"]
+
+#: the values of ``DSACH(cost_gradient_scope=...)``
+COST_GRADIENT_SCOPES = ("batch", "state", "state_projected")
 
 SelfDSACH = TypeVar("SelfDSACH", bound="DSACH")
 
@@ -71,7 +74,10 @@ class DSACH(CostCriticDSAC):
         action gradient, a state within it for the reward
         (:func:`sb3_dsach.dsac.cost_critics.statewise_action_gradients`); the harmonic solve then
         combines the two. A dangerous state is then pushed where the cost critic says, however
-        small ``dQ_c/da`` is beside ``dQ_r/da``
+        small ``dQ_c/da`` is beside ``dQ_r/da``. ``"state_projected"``: as ``"state"``, but a state
+        over its budget also keeps the part of its reward action gradient that does not conflict
+        with its cost one (per-state gradient surgery), so that, for one, its steering still
+        follows the reward where the cost critic has no opinion on it
     :param learning_rate: the critics' learning rate (default 3e-4, SB3 SAC's; paper: 1e-4)
     :param actor_learning_rate: the actor's learning rate (3e-4)
     :param alpha_learning_rate: the temperature's learning rate (3e-4)
@@ -144,13 +150,15 @@ class DSACH(CostCriticDSAC):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         scope = self.cost_gradient_scope
-        if scope not in ("batch", "state"):
-            raise ValueError(f"cost_gradient_scope must be 'batch' or 'state', got {scope!r}")
-        if scope == "state" and budget is None:
-            raise ValueError("cost_gradient_scope='state' needs a cost_budget (got cost_budget=None)")
-        if scope == "state" and self.normalize_cost_gradient:
+        if scope not in COST_GRADIENT_SCOPES:
             raise ValueError(
-                "cost_gradient_scope='state' rescales the cost gradient per state; "
+                f"cost_gradient_scope must be one of {', '.join(map(repr, COST_GRADIENT_SCOPES))}, got {scope!r}"
+            )
+        if scope != "batch" and budget is None:
+            raise ValueError(f"cost_gradient_scope={scope!r} needs a cost_budget (got cost_budget=None)")
+        if scope != "batch" and self.normalize_cost_gradient:
+            raise ValueError(
+                f"cost_gradient_scope={scope!r} rescales the cost gradient per state; "
                 "set normalize_cost_gradient=False (got True)"
             )
 
@@ -223,7 +231,8 @@ class DSACH(CostCriticDSAC):
             cost_threshold=self.cost_threshold(),
             normalize_cost=bool(getattr(self, "normalize_cost_gradient", False)),
             weights=weights,
-            statewise=getattr(self, "cost_gradient_scope", "batch") == "state",
+            statewise=getattr(self, "cost_gradient_scope", "batch") != "batch",
+            project_reward=getattr(self, "cost_gradient_scope", "batch") == "state_projected",
         )
         solution = solve_harmonic(
             g_r,
