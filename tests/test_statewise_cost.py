@@ -54,7 +54,12 @@ def test_projected_rows_keep_the_reward_part_that_does_not_conflict() -> None:
 
 
 def actor_grads(
-    model: DSACH, obs: th.Tensor, threshold: float, statewise: bool, seed: int = 3, project_reward: bool = False
+    model: DSACH,
+    obs: th.Tensor,
+    threshold: float,
+    statewise: bool,
+    seed: int = 3,
+    project_reward: bool = False,
 ):
     th.manual_seed(seed)  # the same reparameterised actions for every call
     return model.actor_gradients(
@@ -122,7 +127,9 @@ def test_projected_scope_keeps_the_over_budget_states_reward_part(trained: DSACH
     rows = th.where(over.unsqueeze(1), kept, dq_r)
     params = list(trained.actor.parameters())
     ref_r = th.autograd.grad(
-        [actions, log_prob], params, grad_outputs=[rows, trained._ent_coef() * th.ones_like(log_prob) / len(obs)]
+        [actions, log_prob],
+        params,
+        grad_outputs=[rows, trained._ent_coef() * th.ones_like(log_prob) / len(obs)],
     )
     g_r, g_c, _, _ = actor_grads(trained, obs, threshold, statewise=True, project_reward=True)
     th.testing.assert_close(g_r, th.cat([g.reshape(-1) for g in ref_r]), rtol=1e-4, atol=1e-6)

@@ -63,7 +63,9 @@ def statewise_action_gradients(
     with th.no_grad():
         dot = (dq_r * dq_c).sum(dim=dims, keepdim=True)
         # the coefficient of dq_c to remove from dq_r: only where they conflict and dq_c != 0
-        coef = th.where(norm_c > 0, dot.clamp_max(0.0) / (norm_c * norm_c).clamp_min(1e-30), th.zeros_like(dot))
+        coef = th.where(
+            norm_c > 0, dot.clamp_max(0.0) / (norm_c * norm_c).clamp_min(1e-30), th.zeros_like(dot)
+        )
     return dq_r - dq_c * (coef * mask), dq_c * (scale * mask)
 
 
