@@ -41,6 +41,53 @@ def test_precrash_summary_reads_preferences_and_gradients():
     assert row["cost_prefers_a0_mean"] == -1.0
     assert row["cost_says_brake"] == 0.5  # the second state's gradient points the other way
     assert row["Qc_spread_mean"] == pytest.approx(0.2) and row["Qr_spread_mean"] == pytest.approx(2.0)
+    assert "Qc_over_budget" not in row  # no budget given
+    # Q_c at the policy's a0 (grid value 0: 1.0) against a budget: over in both, then in neither
+    assert pc.summarise(s, threshold=0.95)["Qc_over_budget"] == 1.0
+    assert pc.summarise(s, threshold=1.05)["Qc_over_budget"] == 0.0
+    s["a0"] = np.array([1.0, -1.0])  # Q_c 1.1 and 0.9 at the policies' own a0
+    assert pc.summarise(s, threshold=1.0)["Qc_over_budget"] == 0.5
+
+
+def test_preexit_summary_reads_budget_and_steering():
+    pe = _load("preexit_critics")
+    s = {
+        "q_c": np.array([1.0, 3.0, 0.5, 2.5]),
+        # reward steering rows (+ wants more a1) and cost steering rows (- wants more a1)
+        "d_r1": np.array([2.0, 2.0, -1.0, 1.0]),
+        "d_c1": np.array([-0.1, 0.1, 0.2, -0.3]),
+        "steer_share_r": np.array([0.9, 0.5, 0.1, 1.0]),
+        "steer_share_c": np.array([0.2, 0.4, 0.6, 0.8]),
+        "a1": np.array([0.1, 0.0, -0.1, 0.2]),
+    }
+    row = pe.summarise(s, threshold=2.0)
+    assert row["states"] == 4 and row["over_budget_share"] == 0.5
+    assert row["median_q_c_over_threshold"] == pytest.approx(0.875)  # median 1.75 / 2
+    assert row["steer_agree_share"] == 0.75  # states 0, 2, 3 steer the same way; state 1 not
+    assert row["reward_steer_sign_mean"] == pytest.approx(0.5)
+    assert row["mean_policy_a1"] == pytest.approx(0.05)
+    assert row["median_abs_dQr_da1"] == pytest.approx(1.5) and row["median_abs_dQc_da1"] == pytest.approx(0.15)
+
+
+def test_preexit_score_matches_the_critics():
+    pe = _load("preexit_critics")
+    model = DSACH("MlpPolicy", "multilane-v0", policy_kwargs={"net_arch": [16, 16]}, buffer_size=100, seed=0)
+    obs = np.random.default_rng(1).normal(size=(3, model.observation_space.shape[0])).astype(np.float32)
+    actions = np.array([[0.2, 0.1], [-0.4, 0.0], [0.9, -0.3]], dtype=np.float32)
+    s = pe.score(model, obs, actions)
+    o, a = th.as_tensor(obs), th.as_tensor(actions)
+    eps = 1e-3
+    up, down = a.clone(), a.clone()
+    up[:, 1] += eps
+    down[:, 1] -= eps
+    with th.no_grad():
+        np.testing.assert_allclose(s["q_c"], model.policy.cost_value(o, a).numpy(), rtol=1e-5)
+        fd_c = (model.policy.cost_value(o, up) - model.policy.cost_value(o, down)).numpy() / (2 * eps)
+        fd_r = (model.policy.reward_value(o, up) - model.policy.reward_value(o, down)).numpy() / (2 * eps)
+    np.testing.assert_allclose(s["d_c1"], fd_c, rtol=0.05, atol=1e-4)
+    np.testing.assert_allclose(s["d_r1"], fd_r, rtol=0.05, atol=1e-4)
+    assert np.all((s["steer_share_r"] >= 0) & (s["steer_share_r"] <= 1))
+    np.testing.assert_array_equal(s["a1"], actions[:, 1])
 
 
 def test_precrash_score_matches_the_critics():

@@ -15,6 +15,9 @@ commanded acceleration, ``a[0]`` in ``[-1, 1]``) replaced by each value of a gri
 * the action gradients ``dQ_r/da0`` and ``dQ_c/da0`` at the policy's action (the directions
   the actor step follows in action space).
 
+* for a DSACH model with a cost budget, the share of states whose ``Q_c`` at the policy's
+  ``a[0]`` (its nearest grid value) is over ``model.cost_threshold()`` (``Qc_over_budget``).
+
 A critic "says brake" at a state when its preferred ``a[0]`` is below the policy's and its
 gradient points down (``dQ_r/da0 < 0`` or ``dQ_c/da0 > 0``). Prints a summary per time to
 collision (1-10, 11-20, 21-30, 31-50 steps) and for the baseline states, and writes it as JSON.
@@ -62,7 +65,7 @@ def score(model, obs: np.ndarray, actions: np.ndarray) -> dict[str, np.ndarray]:
     return out
 
 
-def summarise(s: dict[str, np.ndarray]) -> dict[str, float]:
+def summarise(s: dict[str, np.ndarray], threshold: float | None = None) -> dict[str, float]:
     a0 = s["a0"]
     best_r = GRID[np.argmax(s["q_r"], axis=1)]
     row = {
@@ -85,6 +88,10 @@ def summarise(s: dict[str, np.ndarray]) -> dict[str, float]:
                 "Qc_spread_mean": float(np.mean(s["q_c"].max(1) - s["q_c"].min(1))),
             }
         )
+        if threshold is not None and np.isfinite(threshold):
+            # Q_c at the policy's own a0 (the grid value nearest to it) against the cost budget
+            own = s["q_c"][np.arange(len(a0)), np.abs(GRID[None, :] - a0[:, None]).argmin(1)]
+            row["Qc_over_budget"] = float(np.mean(own > threshold))
     return row
 
 
@@ -101,6 +108,7 @@ def main() -> None:
     parser.add_argument("--out", default=None, help="write the summary here (JSON)")
     args = parser.parse_args()
     model = load_model(args.model)
+    threshold = model.cost_threshold() if hasattr(model, "cost_threshold") else None
     env = make_env("multilane-v0", evaluation_config(long_route=args.long_route))
     crash_obs, crash_act, crash_ttc, base_obs, base_act = [], [], [], [], []
     crashes = 0
@@ -129,9 +137,9 @@ def main() -> None:
         for band, (lo, hi) in BANDS.items():
             sel = (ttc >= lo) & (ttc <= hi)
             if sel.any():
-                summary[band] = summarise({key: value[sel] for key, value in s.items()})
+                summary[band] = summarise({key: value[sel] for key, value in s.items()}, threshold)
     if base_obs:
-        summary["baseline"] = summarise(score(model, np.stack(base_obs), np.stack(base_act)))
+        summary["baseline"] = summarise(score(model, np.stack(base_obs), np.stack(base_act)), threshold)
     text = json.dumps(summary, indent=1)
     print(text)
     if args.out:
