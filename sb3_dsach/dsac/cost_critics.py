@@ -35,8 +35,6 @@ def statewise_action_gradients(
     reward side's size, and in a dangerous state it points where the cost critic says, however
     small the cost's action gradients are beside the reward's.
 
-    :param dq_r: reward-side action gradients ``(batch, act_dim)``
-    :param dq_c: cost-side action gradients ``(batch, act_dim)``
     With ``project_reward``, a state over its budget keeps the part of its reward row that does
     not work against its cost row (gradient surgery as in PCGrad, Yu et al. 2020, per state):
     where ``<dq_r[s], dq_c[s]> < 0`` (descending one ascends the other) the reward row loses its
@@ -44,6 +42,8 @@ def statewise_action_gradients(
     So what the cost critic has no opinion on (in the multi-lane scene: steering, where its cost
     surface is flat) is still driven by the reward.
 
+    :param dq_r: reward-side action gradients ``(batch, act_dim)``
+    :param dq_c: cost-side action gradients ``(batch, act_dim)``
     :param over: ``(batch,)`` booleans, the states whose ``Q_c`` is above the budget
     :param project_reward: keep the over-budget states' non-conflicting reward part (else 0)
     :return: the new ``(dq_r, dq_c)``; disjoint by state unless ``project_reward``

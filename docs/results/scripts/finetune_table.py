@@ -4,7 +4,8 @@
 
 One row per model: validation (seeds 11_000_000 + i) 50 scenarios and long route, held-out
 (10_000_000 + i) 50 scenarios and long route, mean speed and default cost per step on the held-out
-scenarios, and the c_safe_gap paid on 20 validation scenarios (``safe_gap_paid.py``). A cell is
+scenarios, the c_safe_gap paid on 20 validation scenarios (``safe_gap_paid.py``), and the episodes
+that left the area in each of the four evaluations. A cell is
 "-" where that evaluation was not run for the model.
 """
 
@@ -18,6 +19,7 @@ W = R / "warm_start_rho_sg"  # sixth session: the shipped model trained on, empt
 U = R / "warm_start_unsaturated"  # seventh session: the same with rho_sg 60, d_sg 30
 V = R / "warm_start_round2"  # eighth session: the seventh session's shipped model trained on
 C = R / "cost_shield"  # ninth session: the same start, the cost side per state (cost_gradient_scope='state')
+S = R / "state_projected"  # tenth session: the same start, cost_gradient_scope='state_projected'
 #: the metrics files of a warm-start run's folder, in the columns' order
 RUN_FILES = ("val_short_metrics", "val_long_metrics", "heldout_short_metrics", "heldout_long_metrics", "val_safe_gap")
 
@@ -49,6 +51,8 @@ MODELS = [
     _run_row(f"8: shipped 2026-12-18 + 0.3e6, cost budget 0.6, seed {seed}", V / f"b06_seed{seed}") for seed in (0, 1)
 ] + [
     _run_row(f"9: shipped 2026-12-18 + 0.3e6, state-wise cost, budget 0.7, seed {seed}", C / f"sw07_seed{seed}") for seed in (0, 1)
+] + [
+    _run_row(f"10: as 9 with the reward's non-conflicting part kept (state_projected), seed {seed}", S / f"sp07_seed{seed}") for seed in (0, 1)
 ]  # fmt: skip
 
 
@@ -64,21 +68,27 @@ def long(m: dict | None) -> str:
     return "-" if m is None else f"{m['collisions']} in {m['km_driven']:.0f} ({m['collisions_per_1000km']:.0f})"
 
 
+def out_of_area(m: dict | None) -> str:
+    return "-" if m is None else str(round(m["out_of_area_rate"] * m["episodes"]))
+
+
 def row(label: str, *paths: Path | None) -> str:
     vs, vl, hs, hl, sg = (_read(p) for p in paths)
+    ooa = " / ".join(out_of_area(m) for m in (vs, vl, hs, hl))
     speed = "-" if hs is None else f"{hs['mean_speed']:.1f}"
     cost = "-" if hs is None else f"{hs['mean_cost_per_step']:.3f}"
     paid = "-" if sg is None else f"{sg['mean_c_safe_gap_per_step']:.2f} ({sg['share_of_steps_above_0']:.0%})"
-    return f"| {label} | {short(vs)} | {long(vl)} | {short(hs)} | {long(hl)} | {speed} | {cost} | {paid} |"
+    return f"| {label} | {short(vs)} | {long(vl)} | {short(hs)} | {long(hl)} | {speed} | {cost} | {paid} | {ooa} |"
 
 
 def main() -> None:
     print(
         "| model | val. arrival / collisions | val. long: collisions in km (per 1000 km) "
         "| held-out arrival / collisions | held-out long: collisions in km (per 1000 km) "
-        "| held-out speed [m/s] | held-out cost / step (default cost) | c_safe_gap per step (steps > 0) |"
+        "| held-out speed [m/s] | held-out cost / step (default cost) | c_safe_gap per step (steps > 0) "
+        "| out of area: val / val long / held-out / held-out long |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for label, *paths in MODELS:
         if any(p is not None and p.is_file() for p in paths):
             print(row(label, *paths))
