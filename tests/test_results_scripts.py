@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import json
 import sys
 from pathlib import Path
 
@@ -66,7 +67,8 @@ def test_preexit_summary_reads_budget_and_steering():
     assert row["steer_agree_share"] == 0.75  # states 0, 2, 3 steer the same way; state 1 not
     assert row["reward_steer_sign_mean"] == pytest.approx(0.5)
     assert row["mean_policy_a1"] == pytest.approx(0.05)
-    assert row["median_abs_dQr_da1"] == pytest.approx(1.5) and row["median_abs_dQc_da1"] == pytest.approx(0.15)
+    assert row["median_abs_dQr_da1"] == pytest.approx(1.5)
+    assert row["median_abs_dQc_da1"] == pytest.approx(0.15)
 
 
 def test_preexit_score_matches_the_critics():
@@ -289,3 +291,23 @@ def test_shield_table_counts_the_first_routes_and_tests_the_split():
     assert table.binomial_tail(0, 3, 0.5) == pytest.approx(0.125)
     assert table.binomial_tail(3, 3, 0.3) == pytest.approx(1.0)
     assert table.long_cell((5, 200.0)) == "5 in 200 km (25)" and table.long_cell(None) == "-"
+
+
+def test_first_routes_counts_the_first_n_routes(tmp_path):
+    fr = _load("first_routes")
+    rows = [
+        {"outcome": "collision", "distance_m": 2000.0},
+        {"outcome": "arrival", "distance_m": 12000.0},
+        {"outcome": "out_of_area", "distance_m": 6000.0},
+        {"outcome": "collision", "distance_m": 1000.0},  # past n = 3: not counted
+    ]
+    path = tmp_path / "metrics.json"
+    path.write_text(json.dumps({"per_episode": rows}))
+    s = fr.first_routes(path, 3)
+    assert (s["collisions"], s["out_of_area"]) == (1, 1)
+    assert s["km"] == pytest.approx(20.0)
+    assert s["per_1000km"] == pytest.approx(50.0)
+    with pytest.raises(SystemExit, match="has 4 routes, fewer than 5"):
+        fr.first_routes(path, 5)
+    with pytest.raises(SystemExit, match="usage: first_routes.py N"):
+        fr.main(["zero", str(path)])
