@@ -26,6 +26,12 @@ def _load(name: str):
     return module
 
 
+@pytest.fixture(scope="module")
+def model() -> DSACH:
+    """An untrained DSACH with small networks; the tests only read its critics and policy."""
+    return DSACH("MlpPolicy", "multilane-v0", policy_kwargs={"net_arch": [16, 16]}, buffer_size=100, seed=0)
+
+
 def test_precrash_summary_reads_preferences_and_gradients():
     pc = _load("precrash_critics")
     grid = pc.GRID
@@ -71,9 +77,8 @@ def test_preexit_summary_reads_budget_and_steering():
     assert row["median_abs_dQc_da1"] == pytest.approx(0.15)
 
 
-def test_preexit_score_matches_the_critics():
+def test_preexit_score_matches_the_critics(model):
     pe = _load("preexit_critics")
-    model = DSACH("MlpPolicy", "multilane-v0", policy_kwargs={"net_arch": [16, 16]}, buffer_size=100, seed=0)
     obs = np.random.default_rng(1).normal(size=(3, model.observation_space.shape[0])).astype(np.float32)
     actions = np.array([[0.2, 0.1], [-0.4, 0.0], [0.9, -0.3]], dtype=np.float32)
     s = pe.score(model, obs, actions)
@@ -92,9 +97,8 @@ def test_preexit_score_matches_the_critics():
     np.testing.assert_array_equal(s["a1"], actions[:, 1])
 
 
-def test_precrash_score_matches_the_critics():
+def test_precrash_score_matches_the_critics(model):
     pc = _load("precrash_critics")
-    model = DSACH("MlpPolicy", "multilane-v0", policy_kwargs={"net_arch": [16, 16]}, buffer_size=100, seed=0)
     obs = np.random.default_rng(0).normal(size=(3, model.observation_space.shape[0])).astype(np.float32)
     actions = np.array([[0.2, 0.1], [-0.4, 0.0], [0.9, -0.3]], dtype=np.float32)
     s = pc.score(model, obs, actions)
@@ -251,11 +255,10 @@ def test_cost_value_quantiles_budget_table():
         cq.budget_table(np.array([]), [0.1])
 
 
-def test_recorded_episodes_keep_what_the_policy_saw_and_chose():
+def test_recorded_episodes_keep_what_the_policy_saw_and_chose(model):
     from sb3_dsach.workflow.evaluation.scenarios import evaluation_config, make_env
 
     pt = _load("policy_trace")
-    model = DSACH("MlpPolicy", "multilane-v0", policy_kwargs={"net_arch": [16, 16]}, buffer_size=100, seed=0)
     env = make_env("multilane-v0", evaluation_config(overrides={"duration": 3.0}))
     episodes = list(pt.recorded_episodes(model, env, [11_000_000, 11_000_001]))
     assert len(episodes) == 2
@@ -296,10 +299,10 @@ def test_shield_table_counts_the_first_routes_and_tests_the_split():
 def test_first_routes_counts_the_first_n_routes(tmp_path):
     fr = _load("first_routes")
     rows = [
-        {"outcome": "collision", "distance_m": 2000.0},
-        {"outcome": "arrival", "distance_m": 12000.0},
-        {"outcome": "out_of_area", "distance_m": 6000.0},
-        {"outcome": "collision", "distance_m": 1000.0},  # past n = 3: not counted
+        {"episode": 0, "outcome": "collision", "distance_m": 2000.0},
+        {"episode": 1, "outcome": "arrival", "distance_m": 12000.0},
+        {"episode": 2, "outcome": "out_of_area", "distance_m": 6000.0},
+        {"episode": 3, "outcome": "collision", "distance_m": 1000.0},  # past n = 3: not counted
     ]
     path = tmp_path / "metrics.json"
     path.write_text(json.dumps({"per_episode": rows}))

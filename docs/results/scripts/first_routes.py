@@ -11,20 +11,22 @@ import json
 import sys
 from pathlib import Path
 
+from shield_table import collisions_and_km, first_episodes
+
 
 def first_routes(path: Path, n: int) -> dict[str, float]:
-    rows = json.loads(path.read_text())["per_episode"]
-    if len(rows) < n:
-        raise SystemExit(f"first_routes: {path} has {len(rows)} routes, fewer than {n}")
-    rows = rows[:n]
-    km = sum(r["distance_m"] for r in rows) / 1000.0
-    collisions = sum(r["outcome"] == "collision" for r in rows)
+    m = json.loads(path.read_text())
+    try:
+        episodes = first_episodes(m, n)
+    except ValueError:
+        raise SystemExit(f"first_routes: {path} has {len(m['per_episode'])} routes, fewer than {n}") from None
+    collisions, km = collisions_and_km(episodes)
     return {
         "routes": n,
         "collisions": collisions,
         "km": km,
         "per_1000km": 1000.0 * collisions / km if km > 0 else float("nan"),
-        "out_of_area": sum(r["outcome"] == "out_of_area" for r in rows),
+        "out_of_area": sum(e["outcome"] == "out_of_area" for e in episodes),
     }
 
 

@@ -47,6 +47,19 @@ def short_cell(m: dict | None) -> str:
     return f"{m['arrival_rate']:.2f} / {m['collisions']} ({m['mean_speed']:.1f} m/s)"
 
 
+def first_episodes(m: dict, n: int) -> list[dict]:
+    """The ``per_episode`` records of the first ``n`` routes, in episode order."""
+    episodes = sorted(m["per_episode"], key=lambda e: e["episode"])[:n]
+    if len(episodes) < n:
+        raise ValueError(f"{m.get('model')}: only {len(episodes)} long-route episodes, need {n}")
+    return episodes
+
+
+def collisions_and_km(episodes: list[dict]) -> tuple[int, float]:
+    """Collisions and km over ``per_episode`` records."""
+    return sum(e["outcome"] == "collision" for e in episodes), sum(e["distance_m"] for e in episodes) / 1000.0
+
+
 def first_routes(m: dict | None, n: int = LONG_EPISODES) -> tuple[int, float] | None:
     """Collisions and km over the first ``n`` routes (the ``per_episode`` records)."""
     if m is None:
@@ -55,10 +68,7 @@ def first_routes(m: dict | None, n: int = LONG_EPISODES) -> tuple[int, float] | 
         if m["episodes"] != n:
             raise ValueError(f"{m.get('model')}: a summary of {m['episodes']} routes, need {n}")
         return round(m["collision_rate"] * n), m["km_driven"]
-    episodes = sorted(m["per_episode"], key=lambda e: e["episode"])[:n]
-    if len(episodes) < n:
-        raise ValueError(f"{m.get('model')}: only {len(episodes)} long-route episodes, need {n}")
-    return sum(e["outcome"] == "collision" for e in episodes), sum(e["distance_m"] for e in episodes) / 1000.0
+    return collisions_and_km(first_episodes(m, n))
 
 
 def long_cell(ck: tuple[int, float] | None) -> str:
