@@ -277,6 +277,19 @@ def build_parser() -> argparse.ArgumentParser:
         "step 0; ignored when --resume finds a checkpoint",
     )
     parser.add_argument(
+        "--demonstrations",
+        type=int,
+        default=0,
+        metavar="N",
+        help="before learning, store N env steps of a scripted driver in the replay buffer (multilane-v0; "
+        "beyond the paper, sb3_dsach.workflow.demonstrations; 0: none; not on --resume) (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--demonstration-driver",
+        default="idm",
+        help="the scripted driver of --demonstrations (sb3_dsach.envs.scripted) (default: %(default)s)",
+    )
+    parser.add_argument(
         "--eval-freq",
         type=int,
         default=0,
@@ -449,6 +462,9 @@ def train(
         raise ValueError(f"--eval-episodes must be >= 1, got {args.eval_episodes}")
     if args.timesteps is not None and args.timesteps < 1:
         raise ValueError(f"--timesteps must be >= 1, got {args.timesteps}")
+    demonstrations = getattr(args, "demonstrations", 0)
+    if demonstrations < 0:
+        raise ValueError(f"--demonstrations must be >= 0, got {demonstrations}")
     init_model = getattr(args, "init_model", None)
     if init_model is not None and not Path(init_model).is_file():
         raise FileNotFoundError(f"--init-model {init_model!r} is not a file")
@@ -480,6 +496,8 @@ def train(
         n_actions = int(np.prod(probe.action_space.shape))
         probe.close()
     setup = prepare_hyperparams(hyperparams, n_actions)
+    if demonstrations:
+        _check_demonstrations(args, setup)
 
     log_dir = Path(args.log_dir or f"runs/{args.algo}_{args.env}_seed{args.seed}")
     checkpoint_dir = log_dir / CHECKPOINT_DIRNAME
@@ -532,6 +550,22 @@ def train(
 
             warm_start(model, init_model)
             print(f"[train] networks, optimiser states and entropy coefficient from {init_model}")
+        if demonstrations:
+            from sb3_dsach.workflow.demonstrations import add_demonstrations, demonstration_seed
+
+            demo = add_demonstrations(
+                model,
+                demonstrations,
+                env_id=args.env,
+                env_kwargs=setup.env_kwargs,
+                seed=demonstration_seed(args.seed),
+                driver=args.demonstration_driver,
+            )
+            print(
+                f"[train] {demo['steps']} demonstration steps of the scripted {args.demonstration_driver!r} driver "
+                f"in the replay buffer ({demo['episodes']} episodes ended, {demo['collisions']} collisions, "
+                f"{demo['out_of_area']} out of area; mean reward {demo['mean_reward']:.3f}, cost {demo['mean_cost']:.4f})"
+            )
     model.set_logger(_make_logger(log_dir, start_step, args.verbose, tensorboard))
 
     own_callbacks: list[BaseCallback] = []
@@ -565,6 +599,22 @@ def train(
     print(f"[train] {model.num_timesteps} steps; model saved to {model_path}")
     lock.release()
     return model
+
+
+def _check_demonstrations(args: argparse.Namespace, setup: TrainingSetup) -> None:
+    """``--demonstrations`` needs multilane-v0 (the scripted driver reads its state), a known
+    driver and no ``env_wrapper`` (the driver's transitions come from the bare env)."""
+    from sb3_dsach.envs.scripted import SCRIPTED_DRIVERS
+    from sb3_dsach.envs.vec_env import MULTILANE_IDS
+
+    if args.env not in MULTILANE_IDS:
+        raise ValueError(f"--demonstrations drives multilane-v0 with a scripted driver, got env {args.env!r}")
+    if args.demonstration_driver not in SCRIPTED_DRIVERS:
+        raise ValueError(
+            f"--demonstration-driver must be one of {sorted(SCRIPTED_DRIVERS)}, got {args.demonstration_driver!r}"
+        )
+    if setup.env_wrapper is not None:
+        raise ValueError("--demonstrations stores transitions of the bare env; the config's env_wrapper would change them")
 
 
 def _buffer_size(model: Any) -> int | None:

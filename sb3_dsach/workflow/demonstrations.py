@@ -1,0 +1,100 @@
+"""Scripted-driver demonstrations in an off-policy model's replay buffer (beyond the paper).
+
+:func:`add_demonstrations` drives ``model.n_envs`` copies of ``multilane-v0`` with the
+rule-based driver (:mod:`sb3_dsach.envs.scripted`) in lockstep and stores every transition
+the way the model's own rollouts are stored (SB3's ``_store_transition``: terminal
+observations, timeouts, ``info["cost"]`` for the cost buffers, the prioritized buffer's
+event types). The critics then learn, off-policy, from states and actions the learner
+rarely reaches by itself: the braking approach to a slow queue, a yield at a junction.
+Nothing else changes: the actor still follows only its critics (no imitation term), and
+the transitions age out of the buffer like any other (in the manner of DDPGfD, Vecerik et
+al. 2017, without its behaviour-cloning loss and its permanent demonstration store).
+
+``sb3-dsach train --demonstrations N`` calls it once, before learning starts.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+#: demonstration scenarios use the seeds ``DEMONSTRATION_SEED_BASE + 1000 * seed + i``:
+#: below the evaluation seeds (``HELD_OUT_SEED_BASE`` = 10_000_000), apart from SB3's training seeds
+DEMONSTRATION_SEED_BASE = 5_000_000
+
+__all__ = ["DEMONSTRATION_SEED_BASE", "add_demonstrations", "demonstration_seed"]
+
+
+def demonstration_seed(seed: int) -> int:
+    """The first scenario seed of the demonstrations of a run with random seed ``seed``."""
+    return DEMONSTRATION_SEED_BASE + 1000 * int(seed)
+
+
+def add_demonstrations(
+    model: Any,
+    n_steps: int,
+    env_id: str = "multilane-v0",
+    env_kwargs: dict[str, Any] | None = None,
+    seed: int = 0,
+    driver: str = "idm",
+    driver_kwargs: dict[str, Any] | None = None,
+) -> dict[str, float]:
+    """Store at least ``n_steps`` env steps of the scripted ``driver`` in ``model.replay_buffer``.
+
+    :param model: an SB3 off-policy model with its replay buffer (``model.n_envs`` scenes are
+        driven side by side, as many as the buffer's env dimension)
+    :param n_steps: env steps to store (rounded up to a multiple of ``model.n_envs``); 0: none
+    :param env_id: a ``multilane-v0`` id (the scripted driver reads that env's state)
+    :param env_kwargs: ``gym.make`` keyword arguments; pass the run's own (its cost weights)
+    :param seed: scenario ``i`` is seeded ``seed + i`` at the first reset
+    :param driver: a key of :data:`sb3_dsach.envs.scripted.SCRIPTED_DRIVERS`
+    :param driver_kwargs: the driver's parameters (default: it follows the reference lane, as
+        the reward asks, ``follow_reference=True``)
+    :return: ``steps``, ``episodes`` (ended), ``collisions``, ``out_of_area``, ``mean_reward``,
+        ``mean_cost`` of what was stored
+    """
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from sb3_dsach.envs.scripted import make_scripted_driver
+    from sb3_dsach.replay.cost_buffers import costs_from_infos
+
+    if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 0:
+        raise ValueError(f"demonstration steps must be an integer >= 0, got {n_steps!r}")
+    if getattr(model, "replay_buffer", None) is None:
+        raise ValueError(f"{type(model).__name__} has no replay buffer to store demonstrations in")
+    stats = {"steps": 0, "episodes": 0, "collisions": 0, "out_of_area": 0, "mean_reward": 0.0, "mean_cost": 0.0}
+    if n_steps == 0:
+        return stats
+    kwargs = dict(env_kwargs or {})
+    n = int(model.n_envs)
+    vec = DummyVecEnv([lambda: gym.make(env_id, **kwargs) for _ in range(n)])
+    params = {"follow_reference": True, **(driver_kwargs or {})}
+    drivers = [make_scripted_driver(driver, e, **params) for e in vec.envs]
+    vec.seed(int(seed))
+    obs = vec.reset()
+    model._last_obs, model._last_original_obs = obs, obs
+    reward_sum = cost_sum = 0.0
+    has_cost_scale = hasattr(model, "cost_scale")
+    try:
+        while stats["steps"] < n_steps:
+            actions = np.stack([d() for d in drivers]).astype(np.float32)
+            new_obs, rewards, dones, infos = vec.step(actions)
+            costs = costs_from_infos(infos, n)
+            if has_cost_scale:  # DSACH's c_max, as its own rollouts raise it
+                model.cost_scale = max(float(model.cost_scale), float(np.abs(costs).max()))
+            model._store_transition(model.replay_buffer, model.policy.scale_action(actions), new_obs, rewards, dones, infos)
+            stats["steps"] += n
+            stats["episodes"] += int(dones.sum())
+            stats["collisions"] += sum(bool(i.get("crashed")) for i, d in zip(infos, dones) if d)
+            stats["out_of_area"] += sum(bool(i.get("out_of_area")) for i, d in zip(infos, dones) if d)
+            reward_sum += float(rewards.sum())
+            cost_sum += float(costs.sum())
+    finally:
+        vec.close()
+        # the model's own rollouts start from a fresh reset of its env
+        model._last_obs, model._last_original_obs = None, None
+    stats["mean_reward"] = reward_sum / stats["steps"]
+    stats["mean_cost"] = cost_sum / stats["steps"]
+    return stats
