@@ -64,7 +64,8 @@ def add_demonstrations(
         raise ValueError(f"demonstration steps must be an integer >= 0, got {n_steps!r}")
     if getattr(model, "replay_buffer", None) is None:
         raise ValueError(f"{type(model).__name__} has no replay buffer to store demonstrations in")
-    stats = {"steps": 0, "episodes": 0, "collisions": 0, "out_of_area": 0, "mean_reward": 0.0, "mean_cost": 0.0}
+    stats: dict[str, float] = dict.fromkeys(("steps", "episodes", "collisions", "out_of_area"), 0)
+    stats.update(mean_reward=0.0, mean_cost=0.0)
     if n_steps == 0:
         return stats
     kwargs = dict(env_kwargs or {})
@@ -84,7 +85,8 @@ def add_demonstrations(
             costs = costs_from_infos(infos, n)
             if has_cost_scale:  # DSACH's c_max, as its own rollouts raise it
                 model.cost_scale = max(float(model.cost_scale), float(np.abs(costs).max()))
-            model._store_transition(model.replay_buffer, model.policy.scale_action(actions), new_obs, rewards, dones, infos)
+            buffer_actions = model.policy.scale_action(actions)
+            model._store_transition(model.replay_buffer, buffer_actions, new_obs, rewards, dones, infos)
             stats["steps"] += n
             stats["episodes"] += int(dones.sum())
             stats["collisions"] += sum(bool(i.get("crashed")) for i, d in zip(infos, dones) if d)

@@ -614,7 +614,7 @@ def _check_demonstrations(args: argparse.Namespace, setup: TrainingSetup) -> Non
             f"--demonstration-driver must be one of {sorted(SCRIPTED_DRIVERS)}, got {args.demonstration_driver!r}"
         )
     if setup.env_wrapper is not None:
-        raise ValueError("--demonstrations stores transitions of the bare env; the config's env_wrapper would change them")
+        raise ValueError("--demonstrations stores the bare env's transitions; the config's env_wrapper changes them")
 
 
 def _buffer_size(model: Any) -> int | None:
