@@ -84,7 +84,8 @@ def add_demonstrations(
             new_obs, rewards, dones, infos = vec.step(actions)
             costs = costs_from_infos(infos, n)
             if has_cost_scale:  # DSACH's c_max, as its own rollouts raise it
-                model.cost_scale = max(float(model.cost_scale), float(np.abs(costs).max()))
+                largest = max(abs(float(info["cost"])) for info in infos)
+                model.cost_scale = max(float(model.cost_scale), largest)
             buffer_actions = model.policy.scale_action(actions)
             model._store_transition(model.replay_buffer, buffer_actions, new_obs, rewards, dones, infos)
             stats["steps"] += n

@@ -1,0 +1,118 @@
+"""Scripted-driver demonstrations in the replay buffer (``sb3_dsach.workflow.demonstrations``,
+``train --demonstrations``)."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+import sb3_dsach  # noqa: F401  (registers multilane-v0)
+from sb3_dsach import DSACH
+from sb3_dsach.envs.scripted import make_scripted_driver
+from sb3_dsach.replay.prioritized import HierarchicalPrioritizedReplayBuffer
+from sb3_dsach.workflow.demonstrations import DEMONSTRATION_SEED_BASE, add_demonstrations, demonstration_seed
+from sb3_dsach.workflow.evaluation.scenarios import HELD_OUT_SEED_BASE
+from sb3_dsach.workflow.training import main
+
+CONFIG = {"cost_weights": {"rho_sg": 60.0, "d_sg": 30.0}}
+
+
+def _model(n_envs: int, **kwargs) -> DSACH:
+    env = DummyVecEnv([lambda: gym.make("multilane-v0", config=CONFIG) for _ in range(n_envs)])
+    return DSACH(
+        "MlpPolicy", env, buffer_size=2000, learning_starts=10, batch_size=16,
+        policy_kwargs={"net_arch": [16]}, device="cpu", seed=0, **kwargs,
+    )  # fmt: skip
+
+
+def test_the_buffer_holds_the_drivers_transitions_as_its_own_rollouts_would():
+    model = _model(2, cost_budget=0.7, cost_gradient_scope="state")
+    stats = add_demonstrations(model, 7, env_kwargs={"config": CONFIG}, seed=123)
+    assert stats["steps"] == 8 and model.replay_buffer.pos == 4  # rounded up to whole vec steps
+    assert model._last_obs is None  # the model's own rollouts start from a reset
+    # the same scenes driven by hand: the same observations, actions, rewards and costs
+    for i in range(2):
+        env = gym.make("multilane-v0", config=CONFIG)
+        driver = make_scripted_driver("idm", env, follow_reference=True)
+        obs, _ = env.reset(seed=123 + i)
+        costs = []
+        for t in range(4):
+            np.testing.assert_allclose(model.replay_buffer.observations[t, i], obs, rtol=1e-5, atol=1e-6)
+            action = driver()
+            np.testing.assert_allclose(model.replay_buffer.actions[t, i], action, rtol=1e-5, atol=1e-6)
+            obs, reward, *_, info = env.step(action)
+            np.testing.assert_allclose(model.replay_buffer.next_observations[t, i], obs, rtol=1e-5, atol=1e-6)
+            assert model.replay_buffer.rewards[t, i] == pytest.approx(reward, rel=1e-6)
+            assert model.replay_buffer.costs[t, i] == pytest.approx(info["cost"], rel=1e-6)
+            costs.append(info["cost"])
+    assert model.cost_scale >= max(costs) > 0.0  # DSACH's c_max sees the demonstrations' costs
+    assert 0.0 < stats["mean_cost"] and stats["collisions"] == 0 and stats["episodes"] == 0
+    model.learn(20)  # and learning goes on from them
+    assert model.replay_buffer.pos == 14
+
+
+def test_an_episode_end_stores_its_terminal_observation_and_timeout():
+    model = _model(1)
+    stats = add_demonstrations(model, 600, env_kwargs={"config": CONFIG}, seed=7)
+    buffer = model.replay_buffer
+    ends = np.flatnonzero(buffer.dones[: buffer.pos, 0])
+    assert stats["episodes"] == len(ends) >= 1 and stats["collisions"] == 0
+    end = int(ends[0])
+    # the driver arrives: a truncation, stored as a timeout with the episode's own last observation
+    assert buffer.timeouts[end, 0]
+    assert not np.allclose(buffer.next_observations[end, 0], buffer.observations[end + 1, 0])
+
+
+def test_the_prioritized_buffer_takes_demonstrations():
+    model = _model(2, replay_buffer_class=HierarchicalPrioritizedReplayBuffer)
+    add_demonstrations(model, 40, env_kwargs={"config": CONFIG})
+    assert model.replay_buffer.size() == 20
+    assert model.replay_buffer.sample(8).costs.shape == (8, 1)
+
+
+def test_demonstration_seeds_stay_below_the_evaluation_seeds():
+    assert demonstration_seed(0) == DEMONSTRATION_SEED_BASE
+    assert demonstration_seed(999) + 1000 <= HELD_OUT_SEED_BASE
+
+
+@pytest.mark.parametrize("bad", [-1, 2.5, True, "10"])
+def test_bad_step_counts_are_refused(bad):
+    with pytest.raises(ValueError, match=f"demonstration steps must be an integer >= 0, got {bad!r}"):
+        add_demonstrations(_model(1), bad)
+
+
+def test_zero_steps_store_nothing():
+    model = _model(1)
+    assert add_demonstrations(model, 0)["steps"] == 0 and model.replay_buffer.pos == 0
+
+
+def test_train_demonstrations_fills_the_buffer_before_learning(tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["--algo", "dsach", "--env", "multilane-v0", "--timesteps", "40", "--demonstrations", "30",
+            "--out", str(out), "--checkpoint-freq", "0", "--no-tensorboard", "--verbose", "0",
+            "-params", "n_envs:2", "learning_starts:10", "buffer_size:500", "batch_size:16",
+            "policy_kwargs:dict(net_arch=[16])"]  # fmt: skip
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert "30 demonstration steps of the scripted 'idm' driver in the replay buffer" in text
+    assert "demonstrations: 30" in (out / "config.yml").read_text()
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--demonstrations", "-5"], "--demonstrations must be >= 0, got -5"),
+        (["--demonstrations", "10", "--env", "Pendulum-v1"], "drives multilane-v0 .* got env 'Pendulum-v1'"),
+        (
+            ["--demonstrations", "10", "--demonstration-driver", "fast"],
+            "--demonstration-driver must be one of",
+        ),
+    ],
+)
+def test_train_refuses_bad_demonstration_options(tmp_path, extra, message):
+    args = ["--algo", "dsach", "--timesteps", "10", "--out", str(tmp_path / "run"), "--checkpoint-freq", "0",
+            "--no-tensorboard", "--verbose", "0", *extra]  # fmt: skip
+    with pytest.raises(ValueError, match=message):
+        main(args)
