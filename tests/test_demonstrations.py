@@ -6,6 +6,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch as th
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import sb3_dsach  # noqa: F401  (registers multilane-v0)
@@ -100,10 +101,23 @@ def test_train_demonstrations_fills_the_buffer_before_learning(tmp_path, capsys)
     assert "demonstrations: 30" in (out / "config.yml").read_text()
 
 
+def test_a_resumed_run_gets_its_behaviour_cloning_demonstrations_again(tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["--algo", "dsach", "--env", "multilane-v0", "--demonstrations", "20", "--out", str(out),
+            "--checkpoint-freq", "20", "--no-tensorboard", "--verbose", "0",
+            "-params", "n_envs:2", "learning_starts:10", "buffer_size:500", "batch_size:16",
+            "policy_kwargs:dict(net_arch=[16])", "demonstration_weight:1.0", "policy_delay:1"]  # fmt: skip
+    assert main([*args, "--timesteps", "40"]) == 0
+    capsys.readouterr()
+    assert main([*args, "--timesteps", "60", "--resume"]) == 0
+    assert "20 demonstration steps again for demonstration_weight" in capsys.readouterr().out
+
+
 @pytest.mark.parametrize(
     ("extra", "message"),
     [
         (["--demonstrations", "-5"], "--demonstrations must be >= 0, got -5"),
+        (["-params", "demonstration_weight:1.0"], "demonstration_weight=1.0 needs demonstrations"),
         (["--demonstrations", "10", "--env", "Pendulum-v1"], "drives multilane-v0 .* got env 'Pendulum-v1'"),
         (
             ["--demonstrations", "10", "--demonstration-driver", "fast"],
@@ -116,3 +130,53 @@ def test_train_refuses_bad_demonstration_options(tmp_path, extra, message):
             "--no-tensorboard", "--verbose", "0", *extra]  # fmt: skip
     with pytest.raises(ValueError, match=message):
         main(args)
+
+
+def test_the_behaviour_cloning_term_pulls_the_policy_to_the_demonstrated_actions():
+    def run(weight: float) -> tuple[float, float]:
+        model = _model(2, cost_budget=0.7, cost_gradient_scope="state", demonstration_weight=weight,
+                       policy_delay=1, actor_learning_rate=3e-3)  # fmt: skip
+        add_demonstrations(model, 200, env_kwargs={"config": CONFIG})
+        obs, act = model.demonstrations
+        assert obs.shape == (200, 93) and act.shape == (200, 2)
+        np.testing.assert_allclose(act.numpy(), model.replay_buffer.actions[:100].reshape(200, 2))
+
+        def distance() -> float:
+            with th.no_grad():
+                return float((model.actor(obs, deterministic=True) - act).pow(2).sum(dim=-1).mean())
+
+        before = distance()
+        model.learn(600)  # 290 actor steps
+        return before, distance()
+
+    before, cloned = run(50.0)
+    same_before, control = run(0.0)
+    assert same_before == pytest.approx(before)
+    assert cloned < 0.5 * before and cloned < 0.5 * control
+
+
+def test_without_a_weight_the_demonstrations_change_no_actor_step():
+    def run(keep: bool) -> list[th.Tensor]:
+        model = _model(1, cost_budget=0.7)  # demonstration_weight 0 by default
+        add_demonstrations(model, 60, env_kwargs={"config": CONFIG})
+        if not keep:
+            model.demonstrations = None
+        model.learn(30)
+        return [p.detach().clone() for p in model.actor.parameters()]
+
+    for x, y in zip(run(True), run(False)):
+        assert th.equal(x, y)
+
+
+def test_demonstrations_are_not_saved(tmp_path):
+    model = _model(1, demonstration_weight=1.0)
+    add_demonstrations(model, 10, env_kwargs={"config": CONFIG})
+    model.save(tmp_path / "m.zip")
+    loaded = DSACH.load(tmp_path / "m.zip", device="cpu")
+    assert loaded.demonstrations is None and loaded.demonstration_weight == 1.0
+
+
+@pytest.mark.parametrize("bad", [-0.5, float("inf"), True, "1"])
+def test_a_bad_demonstration_weight_is_refused(bad):
+    with pytest.raises(ValueError, match=f"demonstration_weight must be a finite number >= 0, got {bad!r}"):
+        _model(1, demonstration_weight=bad)

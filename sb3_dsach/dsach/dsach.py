@@ -78,6 +78,11 @@ class DSACH(CostCriticDSAC):
         over its budget also keeps the part of its reward action gradient that does not conflict
         with its cost one (per-state gradient surgery), so that, for one, its steering still
         follows the reward where the cost critic has no opinion on it
+    :param demonstration_weight: beyond the paper (default 0: off): with demonstrations set
+        (:meth:`set_demonstrations`, ``train --demonstrations``), each actor step adds
+        ``demonstration_weight * grad mean ||mu(s_d) - a_d||^2`` over a batch of demonstrated
+        states and actions to the harmonic direction (a behaviour-cloning term as DDPGfD's),
+        where ``mu`` is the policy's deterministic action
     :param learning_rate: the critics' learning rate (default 3e-4, SB3 SAC's; paper: 1e-4)
     :param actor_learning_rate: the actor's learning rate (3e-4)
     :param alpha_learning_rate: the temperature's learning rate (3e-4)
@@ -98,6 +103,7 @@ class DSACH(CostCriticDSAC):
         normalize_cost: bool = True,
         normalize_cost_gradient: bool = False,
         cost_gradient_scope: str = "batch",
+        demonstration_weight: float = 0.0,
         learning_rate: float | Schedule = 3e-4,
         actor_learning_rate: float | Schedule = 3e-4,
         alpha_learning_rate: float | Schedule = 3e-4,
@@ -122,6 +128,9 @@ class DSACH(CostCriticDSAC):
         self.normalize_cost = normalize_cost
         self.normalize_cost_gradient = normalize_cost_gradient
         self.cost_gradient_scope = cost_gradient_scope
+        self.demonstration_weight = demonstration_weight
+        #: demonstrated ``(observations, actions)`` of the behaviour-cloning term (not saved)
+        self.demonstrations: tuple[th.Tensor, th.Tensor] | None = None
         #: largest ``|info["cost"]|`` collected so far (the unit of ``cost_budget``)
         self.cost_scale = 0.0
         if _init_setup_model:
@@ -161,6 +170,33 @@ class DSACH(CostCriticDSAC):
                 f"cost_gradient_scope={scope!r} rescales the cost gradient per state; "
                 "set normalize_cost_gradient=False (got True)"
             )
+        beta = self.demonstration_weight
+        if isinstance(beta, bool) or not isinstance(beta, (int, float)) or not (0.0 <= beta < math.inf):
+            raise ValueError(f"demonstration_weight must be a finite number >= 0, got {beta!r}")
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "demonstrations"]
+
+    def set_demonstrations(self, observations: np.ndarray, actions: np.ndarray) -> None:
+        """The demonstrated states and (scaled) actions the behaviour-cloning term samples from
+        (``demonstration_weight``); ``add_demonstrations`` sets them. They are not saved."""
+        obs = np.asarray(observations, dtype=np.float32).reshape(-1, *self.observation_space.shape)
+        act = np.asarray(actions, dtype=np.float32).reshape(-1, *self.action_space.shape)
+        if len(obs) != len(act) or len(obs) == 0:
+            raise ValueError(
+                f"demonstrations need as many observations as actions (> 0): {len(obs)}, {len(act)}"
+            )
+        self.demonstrations = (th.as_tensor(obs, device=self.device), th.as_tensor(act, device=self.device))
+
+    def _demonstration_gradient(self) -> tuple[th.Tensor, th.Tensor]:
+        """``grad mean ||mu(s_d) - a_d||^2`` (flattened over the actor's parameters) and the loss,
+        over ``batch_size`` demonstrated pairs drawn uniformly."""
+        obs, act = self.demonstrations  # type: ignore[misc]
+        idx = th.randint(len(obs), (self.batch_size,), device=obs.device)
+        mu = self.actor(obs[idx], deterministic=True)
+        loss = (mu - act[idx]).pow(2).sum(dim=-1).mean()
+        grads = th.autograd.grad(loss, self._actor_params, materialize_grads=True)
+        return th.cat([g.reshape(-1) for g in grads]), loss.detach()
 
     def _update_info_buffer(self, infos: list[dict[str, Any]], dones: np.ndarray | None = None) -> None:
         """SB3's episode statistics, plus the running ``cost_scale = max |info["cost"]|`` (host side, no sync)."""
@@ -241,7 +277,13 @@ class DSACH(CostCriticDSAC):
             rho=float(self.harmonic_rho),
             max_iter=self.harmonic_max_iter,
         )
-        self._write_actor_grad(solution.h)
+        h = solution.h
+        beta = float(getattr(self, "demonstration_weight", 0.0))
+        if beta > 0.0 and getattr(self, "demonstrations", None) is not None:
+            g_bc, bc_loss = self._demonstration_gradient()
+            h = h + beta * g_bc
+            logs["demonstration_loss"] = bc_loss
+        self._write_actor_grad(h)
         self.actor.optimizer.step()
         logs.update(
             grad_cosine=th.tensor(solution.cosine, device=self.device),

@@ -40,6 +40,7 @@ def add_demonstrations(
     seed: int = 0,
     driver: str = "idm",
     driver_kwargs: dict[str, Any] | None = None,
+    into_buffer: bool = True,
 ) -> dict[str, float]:
     """Store at least ``n_steps`` env steps of the scripted ``driver`` in ``model.replay_buffer``.
 
@@ -52,6 +53,8 @@ def add_demonstrations(
     :param driver: a key of :data:`sb3_dsach.envs.scripted.SCRIPTED_DRIVERS`
     :param driver_kwargs: the driver's parameters (default: it follows the reference lane, as
         the reward asks, ``follow_reference=True``)
+    :param into_buffer: store the transitions in the replay buffer (False: only hand them to
+        DSACH's behaviour-cloning term, as a resumed run does, whose buffer already has them)
     :return: ``steps``, ``episodes`` (ended), ``collisions``, ``out_of_area``, ``mean_reward``,
         ``mean_cost`` of what was stored
     """
@@ -77,6 +80,7 @@ def add_demonstrations(
     obs = vec.reset()
     model._last_obs, model._last_original_obs = obs, obs
     reward_sum = cost_sum = 0.0
+    demo_obs, demo_actions = [], []
     has_cost_scale = hasattr(model, "cost_scale")
     try:
         while stats["steps"] < n_steps:
@@ -87,7 +91,11 @@ def add_demonstrations(
                 largest = max(abs(float(info["cost"])) for info in infos)
                 model.cost_scale = max(float(model.cost_scale), largest)
             buffer_actions = model.policy.scale_action(actions)
-            model._store_transition(model.replay_buffer, buffer_actions, new_obs, rewards, dones, infos)
+            demo_obs.append(model._last_original_obs)
+            demo_actions.append(buffer_actions)
+            if into_buffer:
+                model._store_transition(model.replay_buffer, buffer_actions, new_obs, rewards, dones, infos)
+            model._last_obs, model._last_original_obs = new_obs, new_obs
             stats["steps"] += n
             stats["episodes"] += int(dones.sum())
             stats["collisions"] += sum(bool(i.get("crashed")) for i, d in zip(infos, dones) if d)
@@ -98,6 +106,8 @@ def add_demonstrations(
         vec.close()
         # the model's own rollouts start from a fresh reset of its env
         model._last_obs, model._last_original_obs = None, None
+    if hasattr(model, "set_demonstrations"):  # DSACH's behaviour-cloning term (demonstration_weight)
+        model.set_demonstrations(np.concatenate(demo_obs), np.concatenate(demo_actions))
     stats["mean_reward"] = reward_sum / stats["steps"]
     stats["mean_cost"] = cost_sum / stats["steps"]
     return stats

@@ -498,6 +498,11 @@ def train(
     setup = prepare_hyperparams(hyperparams, n_actions)
     if demonstrations:
         _check_demonstrations(args, setup)
+    elif float(setup.algo_kwargs.get("demonstration_weight", 0.0) or 0.0) > 0.0:
+        raise ValueError(
+            f"demonstration_weight={setup.algo_kwargs['demonstration_weight']!r} needs demonstrations: "
+            "pass --demonstrations N"
+        )
 
     log_dir = Path(args.log_dir or f"runs/{args.algo}_{args.env}_seed{args.seed}")
     checkpoint_dir = log_dir / CHECKPOINT_DIRNAME
@@ -541,6 +546,16 @@ def train(
             f"[train] resumed from {info.manifest_path}: {model.num_timesteps} steps, "
             f"replay buffer {_buffer_size(model)} transitions"
         )
+        if demonstrations and float(getattr(model, "demonstration_weight", 0.0)) > 0.0:
+            from sb3_dsach.workflow.demonstrations import add_demonstrations, demonstration_seed
+
+            # the same demonstrations again for the behaviour-cloning term (not checkpointed);
+            # the replay buffer has them already
+            add_demonstrations(
+                model, demonstrations, env_id=args.env, env_kwargs=setup.env_kwargs,
+                seed=demonstration_seed(args.seed), driver=args.demonstration_driver, into_buffer=False,
+            )  # fmt: skip
+            print(f"[train] {demonstrations} demonstration steps again for demonstration_weight")
     else:
         model = algo_class(
             env=env, seed=args.seed, verbose=args.verbose, device=args.device, **setup.algo_kwargs

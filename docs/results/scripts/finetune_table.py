@@ -20,6 +20,7 @@ U = R / "warm_start_unsaturated"  # seventh session: the same with rho_sg 60, d_
 V = R / "warm_start_round2"  # eighth session: the seventh session's shipped model trained on
 C = R / "cost_shield"  # ninth session: the same start, the cost side per state (cost_gradient_scope='state')
 S = R / "state_projected"  # tenth session: the same start, cost_gradient_scope='state_projected'
+D = R / "demonstrations"  # eleventh session: the same start, sw07 with scripted-driver demonstrations
 #: the metrics files of a warm-start run's folder, in the columns' order
 RUN_FILES = ("val_short_metrics", "val_long_metrics", "heldout_short_metrics", "heldout_long_metrics", "val_safe_gap")
 
@@ -53,6 +54,8 @@ MODELS = [
     _run_row(f"9: shipped 2026-12-18 + 0.3e6, state-wise cost, budget 0.7, seed {seed}", C / f"sw07_seed{seed}") for seed in (0, 1)
 ] + [
     _run_row(f"10: as 9 with the reward's non-conflicting part kept (state_projected), seed {seed}", S / f"sp07_seed{seed}") for seed in (0, 1)
+] + [
+    _run_row(f"11: as 9 with 200k scripted-driver steps in the replay buffer, seed {seed}", D / f"dm07_seed{seed}") for seed in (0, 1)
 ]  # fmt: skip
 
 
