@@ -6,11 +6,13 @@ the way the model's own rollouts are stored (SB3's ``_store_transition``: termin
 observations, timeouts, ``info["cost"]`` for the cost buffers, the prioritized buffer's
 event types). The critics then learn, off-policy, from states and actions the learner
 rarely reaches by itself: the braking approach to a slow queue, a yield at a junction.
-Nothing else changes: the actor still follows only its critics (no imitation term), and
-the transitions age out of the buffer like any other (in the manner of DDPGfD, Vecerik et
-al. 2017, without its behaviour-cloning loss and its permanent demonstration store).
+The transitions age out of the buffer like any other (DDPGfD's demonstration replay, Vecerik
+et al. 2017, without its permanent demonstration store). By default the actor still follows
+only its critics; DSACH's ``demonstration_weight`` adds DDPGfD's behaviour-cloning term on the
+same demonstrations (:meth:`sb3_dsach.DSACH.set_demonstrations`, which this function calls).
 
-``sb3-dsach train --demonstrations N`` calls it once, before learning starts.
+``sb3-dsach train --demonstrations N`` calls it once, before learning starts (on ``--resume``
+only for the behaviour-cloning term: the checkpointed buffer holds the transitions already).
 """
 
 from __future__ import annotations

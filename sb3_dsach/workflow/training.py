@@ -281,8 +281,9 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=0,
         metavar="N",
-        help="before learning, store N env steps of a scripted driver in the replay buffer (multilane-v0; "
-        "beyond the paper, sb3_dsach.workflow.demonstrations; 0: none; not on --resume) (default: %(default)s)",
+        help="before learning, store N env steps of a scripted driver in the replay buffer and hand them to "
+        "DSACH's demonstration_weight term (multilane-v0; beyond the paper, sb3_dsach.workflow.demonstrations; "
+        "0: none; on --resume only for that term) (default: %(default)s)",
     )
     parser.add_argument(
         "--demonstration-driver",
@@ -498,11 +499,10 @@ def train(
     setup = prepare_hyperparams(hyperparams, n_actions)
     if demonstrations:
         _check_demonstrations(args, setup)
-    elif float(setup.algo_kwargs.get("demonstration_weight", 0.0) or 0.0) > 0.0:
-        raise ValueError(
-            f"demonstration_weight={setup.algo_kwargs['demonstration_weight']!r} needs demonstrations: "
-            "pass --demonstrations N"
-        )
+    else:
+        weight = setup.algo_kwargs.get("demonstration_weight", 0.0)
+        if isinstance(weight, (int, float)) and not isinstance(weight, bool) and weight > 0.0:
+            raise ValueError(f"demonstration_weight={weight!r} needs demonstrations: pass --demonstrations N")
 
     log_dir = Path(args.log_dir or f"runs/{args.algo}_{args.env}_seed{args.seed}")
     checkpoint_dir = log_dir / CHECKPOINT_DIRNAME
