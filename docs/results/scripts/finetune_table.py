@@ -56,6 +56,8 @@ MODELS = [
     _run_row(f"10: as 9 with the reward's non-conflicting part kept (state_projected), seed {seed}", S / f"sp07_seed{seed}") for seed in (0, 1)
 ] + [
     _run_row(f"11: as 9 with 200k scripted-driver steps in the replay buffer, seed {seed}", D / f"dm07_seed{seed}") for seed in (0, 1)
+] + [
+    _run_row(f"11: as 11 with their behaviour-cloning term (demonstration_weight 1), seed {seed}", D / f"bc07_seed{seed}") for seed in (0, 1)
 ]  # fmt: skip
 
 
