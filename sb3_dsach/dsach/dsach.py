@@ -201,6 +201,11 @@ class DSACH(CostCriticDSAC):
     def _update_info_buffer(self, infos: list[dict[str, Any]], dones: np.ndarray | None = None) -> None:
         """SB3's episode statistics, plus the running ``cost_scale = max |info["cost"]|`` (host side, no sync)."""
         super()._update_info_buffer(infos, dones)
+        self.update_cost_scale(infos)
+
+    def update_cost_scale(self, infos: list[dict[str, Any]]) -> None:
+        """Raise ``cost_scale`` to the largest finite ``|info["cost"]|`` of ``infos`` (own rollouts
+        and stored demonstrations alike)."""
         for info in infos:
             cost = info.get("cost")
             if cost is not None and math.isfinite(float(cost)):

@@ -83,15 +83,13 @@ def add_demonstrations(
     model._last_obs, model._last_original_obs = obs, obs
     reward_sum = cost_sum = 0.0
     demo_obs, demo_actions = [], []
-    has_cost_scale = hasattr(model, "cost_scale")
     try:
         while stats["steps"] < n_steps:
             actions = np.stack([d() for d in drivers]).astype(np.float32)
             new_obs, rewards, dones, infos = vec.step(actions)
             costs = costs_from_infos(infos, n)
-            if has_cost_scale:  # DSACH's c_max, as its own rollouts raise it
-                largest = max(abs(float(info["cost"])) for info in infos)
-                model.cost_scale = max(float(model.cost_scale), largest)
+            if hasattr(model, "update_cost_scale"):  # DSACH's c_max, as its own rollouts raise it
+                model.update_cost_scale(infos)
             buffer_actions = model.policy.scale_action(actions)
             demo_obs.append(model._last_original_obs)
             demo_actions.append(buffer_actions)

@@ -547,14 +547,9 @@ def train(
             f"replay buffer {_buffer_size(model)} transitions"
         )
         if demonstrations and float(getattr(model, "demonstration_weight", 0.0)) > 0.0:
-            from sb3_dsach.workflow.demonstrations import add_demonstrations, demonstration_seed
-
             # the same demonstrations again for the behaviour-cloning term (not checkpointed);
             # the replay buffer has them already
-            add_demonstrations(
-                model, demonstrations, env_id=args.env, env_kwargs=setup.env_kwargs,
-                seed=demonstration_seed(args.seed), driver=args.demonstration_driver, into_buffer=False,
-            )  # fmt: skip
+            _add_demonstrations(model, args, setup, into_buffer=False)
             print(f"[train] {demonstrations} demonstration steps again for demonstration_weight")
     else:
         model = algo_class(
@@ -566,16 +561,7 @@ def train(
             warm_start(model, init_model)
             print(f"[train] networks, optimiser states and entropy coefficient from {init_model}")
         if demonstrations:
-            from sb3_dsach.workflow.demonstrations import add_demonstrations, demonstration_seed
-
-            demo = add_demonstrations(
-                model,
-                demonstrations,
-                env_id=args.env,
-                env_kwargs=setup.env_kwargs,
-                seed=demonstration_seed(args.seed),
-                driver=args.demonstration_driver,
-            )
+            demo = _add_demonstrations(model, args, setup, into_buffer=True)
             print(
                 f"[train] {demo['steps']} demonstration steps of the scripted {args.demonstration_driver!r} driver "
                 f"in the replay buffer ({demo['episodes']} episodes ended, {demo['collisions']} collisions, "
@@ -614,6 +600,21 @@ def train(
     print(f"[train] {model.num_timesteps} steps; model saved to {model_path}")
     lock.release()
     return model
+
+
+def _add_demonstrations(model: Any, args: argparse.Namespace, setup: TrainingSetup, into_buffer: bool) -> dict:
+    """``--demonstrations``: the run's scripted-driver steps (its env config, its demonstration seeds)."""
+    from sb3_dsach.workflow.demonstrations import add_demonstrations, demonstration_seed
+
+    return add_demonstrations(
+        model,
+        args.demonstrations,
+        env_id=args.env,
+        env_kwargs=setup.env_kwargs,
+        seed=demonstration_seed(args.seed),
+        driver=args.demonstration_driver,
+        into_buffer=into_buffer,
+    )
 
 
 def _check_demonstrations(args: argparse.Namespace, setup: TrainingSetup) -> None:
