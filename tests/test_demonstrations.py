@@ -13,7 +13,12 @@ import sb3_dsach  # noqa: F401  (registers multilane-v0)
 from sb3_dsach import DSACH
 from sb3_dsach.envs.scripted import make_scripted_driver
 from sb3_dsach.replay.prioritized import HierarchicalPrioritizedReplayBuffer
-from sb3_dsach.workflow.demonstrations import DEMONSTRATION_SEED_BASE, add_demonstrations, demonstration_seed
+from sb3_dsach.workflow.demonstrations import (
+    DEMONSTRATION_SEED_BASE,
+    DriverLabelCallback,
+    add_demonstrations,
+    demonstration_seed,
+)
 from sb3_dsach.workflow.evaluation.scenarios import HELD_OUT_SEED_BASE
 from sb3_dsach.workflow.training import main
 
@@ -180,3 +185,88 @@ def test_demonstrations_are_not_saved(tmp_path):
 def test_a_bad_demonstration_weight_is_refused(bad):
     with pytest.raises(ValueError, match=f"demonstration_weight must be a finite number >= 0, got {bad!r}"):
         _model(1, demonstration_weight=bad)
+
+
+def test_driver_labels_pair_the_learners_own_states_with_the_drivers_actions():
+    model = _model(2, demonstration_weight=1.0)
+    callback = DriverLabelCallback(every=1)
+    model.learn(24, callback=callback)  # 12 vec steps of both scenes
+    obs, act = model.demonstrations
+    assert callback.labels == len(obs) == len(act) == 2 * 13  # the first states and one per step
+    buffer = model.replay_buffer
+    # the same scenes driven by hand with the learner's actions (from the buffer), labelled by a driver
+    for i in range(2):
+        env = gym.make("multilane-v0", config=CONFIG)
+        driver = make_scripted_driver("idm", env, follow_reference=True)
+        state, _ = env.reset(seed=i)  # SB3 seeds scene i with seed + i
+        for t in range(12):
+            np.testing.assert_allclose(obs[2 * t + i].numpy(), state, rtol=1e-5, atol=1e-6)
+            np.testing.assert_allclose(obs[2 * t + i].numpy(), buffer.observations[t, i], rtol=1e-5, atol=1e-6)
+            np.testing.assert_allclose(act[2 * t + i].numpy(), driver(), rtol=1e-5, atol=1e-6)
+            state, *_ = env.step(buffer.actions[t, i])
+        np.testing.assert_allclose(obs[24 + i].numpy(), state, rtol=1e-5, atol=1e-6)
+
+
+def test_driver_labels_join_the_demonstrations_and_every_k_steps():
+    model = _model(2, demonstration_weight=1.0)
+    add_demonstrations(model, 10, env_kwargs={"config": CONFIG})
+    first = [t.clone() for t in model.demonstrations]
+    model.learn(20, callback=DriverLabelCallback(every=5))  # 10 vec steps: labels at the start, 5 and 10
+    obs, act = model.demonstrations
+    assert len(obs) == 10 + 2 * 3
+    assert th.equal(obs[:10], first[0]) and th.equal(act[:10], first[1])
+
+
+def test_append_demonstrations_grows_and_keeps_what_it_holds():
+    model = _model(1)
+    rng = np.random.default_rng(0)
+    pairs = [(rng.normal(size=(n, 93)), rng.uniform(-1, 1, size=(n, 2))) for n in (700, 700, 5)]
+    for o, a in pairs:
+        model.append_demonstrations(o, a)
+    obs, act = model.demonstrations
+    np.testing.assert_allclose(obs.numpy(), np.concatenate([o for o, _ in pairs]), rtol=1e-6)
+    np.testing.assert_allclose(act.numpy(), np.concatenate([a for _, a in pairs]), rtol=1e-6)
+    with pytest.raises(ValueError, match="as many observations as actions: 2, 3"):
+        model.append_demonstrations(np.zeros((2, 93)), np.zeros((3, 2)))
+
+
+def test_driver_labels_refuse_what_they_cannot_label():
+    with pytest.raises(ValueError, match="every >= 1 env steps, got 0"):
+        DriverLabelCallback(every=0)
+    from sb3_dsach.envs.vec_env import make_multilane_vec_env
+
+    model = DSACH("MlpPolicy", make_multilane_vec_env(2, config=CONFIG), learning_starts=10,
+                  demonstration_weight=1.0, policy_kwargs={"net_arch": [16]}, device="cpu")  # fmt: skip
+    with pytest.raises(ValueError, match="need a DummyVecEnv .* got MultiLaneVecEnv"):
+        model.learn(4, callback=DriverLabelCallback())
+
+
+def test_train_driver_labels_feed_the_cloning_term(tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["--algo", "dsach", "--env", "multilane-v0", "--timesteps", "40", "--driver-labels", "2", "--out",
+            str(out), "--checkpoint-freq", "0", "--no-tensorboard", "--verbose", "0",
+            "-params", "n_envs:2", "learning_starts:10", "buffer_size:500", "batch_size:16",
+            "policy_kwargs:dict(net_arch=[16])", "demonstration_weight:1.0", "policy_delay:1"]  # fmt: skip
+    assert main(args) == 0
+    assert "driver labels the learner's states every 2 env steps" in capsys.readouterr().out
+    assert "vec_env: dummy" in (out / "config.yml").read_text()  # auto picks the env the driver can read
+    assert (out / "model.zip").is_file()
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--driver-labels", "-1"], "--driver-labels must be >= 0, got -1"),
+        (["--driver-labels", "2"], "--driver-labels feeds DSACH's demonstration_weight term: set it > 0, got 0.0"),
+        (
+            ["--driver-labels", "2", "--vec-env", "batched", "-params", "demonstration_weight:1.0"],
+            "it needs --vec-env dummy, got 'batched'",
+        ),
+        (["--driver-labels", "2", "--env", "Pendulum-v1"], "--driver-labels drives multilane-v0 .* 'Pendulum-v1'"),
+    ],
+)
+def test_train_refuses_bad_driver_label_options(tmp_path, extra, message):
+    args = ["--algo", "dsach", "--timesteps", "10", "--out", str(tmp_path / "run"), "--checkpoint-freq", "0",
+            "--no-tensorboard", "--verbose", "0", *extra]  # fmt: skip
+    with pytest.raises(ValueError, match=message):
+        main(args)

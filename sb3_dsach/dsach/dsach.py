@@ -131,6 +131,7 @@ class DSACH(CostCriticDSAC):
         self.demonstration_weight = demonstration_weight
         #: demonstrated ``(observations, actions)`` of the behaviour-cloning term (not saved)
         self.demonstrations: tuple[th.Tensor, th.Tensor] | None = None
+        self._demonstration_store: tuple[th.Tensor, th.Tensor] | None = None  # append_demonstrations' room
         #: largest ``|info["cost"]|`` collected so far (the unit of ``cost_budget``)
         self.cost_scale = 0.0
         if _init_setup_model:
@@ -175,7 +176,7 @@ class DSACH(CostCriticDSAC):
             raise ValueError(f"demonstration_weight must be a finite number >= 0, got {beta!r}")
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "demonstrations"]
+        return [*super()._excluded_save_params(), "demonstrations", "_demonstration_store"]
 
     def set_demonstrations(self, observations: np.ndarray, actions: np.ndarray) -> None:
         """The demonstrated states and (scaled) actions the behaviour-cloning term samples from
@@ -187,6 +188,32 @@ class DSACH(CostCriticDSAC):
                 f"demonstrations need as many observations as actions (> 0): {len(obs)}, {len(act)}"
             )
         self.demonstrations = (th.as_tensor(obs, device=self.device), th.as_tensor(act, device=self.device))
+        self._demonstration_store = None
+
+    def append_demonstrations(self, observations: np.ndarray, actions: np.ndarray) -> None:
+        """Add pairs to the behaviour-cloning set (after :meth:`set_demonstrations`' or alone), e.g.
+        the scripted driver's actions in the learner's own states (``train --driver-labels``,
+        DAgger's aggregation). Storage grows by doubling; the set is not saved."""
+        obs = np.asarray(observations, dtype=np.float32).reshape(-1, *self.observation_space.shape)
+        act = np.asarray(actions, dtype=np.float32).reshape(-1, *self.action_space.shape)
+        if len(obs) != len(act):
+            raise ValueError(f"demonstrations need as many observations as actions: {len(obs)}, {len(act)}")
+        n_old = 0 if self.demonstrations is None else len(self.demonstrations[0])
+        n_new = n_old + len(obs)
+        store = getattr(self, "_demonstration_store", None)
+        if store is None or len(store[0]) < n_new:
+            capacity = max(n_new, 2 * (0 if store is None else len(store[0])), 1024)
+            grown = (
+                th.empty((capacity, *obs.shape[1:]), dtype=th.float32, device=self.device),
+                th.empty((capacity, *act.shape[1:]), dtype=th.float32, device=self.device),
+            )
+            if n_old:
+                grown[0][:n_old] = self.demonstrations[0]  # type: ignore[index]
+                grown[1][:n_old] = self.demonstrations[1]  # type: ignore[index]
+            store = self._demonstration_store = grown
+        store[0][n_old:n_new] = th.as_tensor(obs, device=self.device)
+        store[1][n_old:n_new] = th.as_tensor(act, device=self.device)
+        self.demonstrations = (store[0][:n_new], store[1][:n_new])
 
     def _demonstration_gradient(self) -> tuple[th.Tensor, th.Tensor]:
         """``grad mean ||mu(s_d) - a_d||^2`` (flattened over the actor's parameters) and the loss,

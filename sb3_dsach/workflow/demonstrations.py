@@ -11,6 +11,11 @@ et al. 2017, without its permanent demonstration store). By default the actor st
 only its critics; DSACH's ``demonstration_weight`` adds DDPGfD's behaviour-cloning term on the
 same demonstrations (:meth:`sb3_dsach.DSACH.set_demonstrations`, which this function calls).
 
+:class:`DriverLabelCallback` is DAgger's aggregation (Ross et al. 2011) for the same term: while
+the learner drives, the scripted driver labels the learner's *own* states with what it would do
+there, and those pairs join the cloning set, so the term also pulls where the learner goes and
+the driver never went (a gap already too short, a drift to the road's edge).
+
 ``sb3-dsach train --demonstrations N`` calls it once, before learning starts (on ``--resume``
 only for the behaviour-cloning term: the checkpointed buffer holds the transitions already).
 """
@@ -21,12 +26,13 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
 
 #: demonstration scenarios use the seeds ``DEMONSTRATION_SEED_BASE + 1000 * seed + i``:
 #: below the evaluation seeds (``HELD_OUT_SEED_BASE`` = 10_000_000), apart from SB3's training seeds
 DEMONSTRATION_SEED_BASE = 5_000_000
 
-__all__ = ["DEMONSTRATION_SEED_BASE", "add_demonstrations", "demonstration_seed"]
+__all__ = ["DEMONSTRATION_SEED_BASE", "DriverLabelCallback", "add_demonstrations", "demonstration_seed"]
 
 
 def demonstration_seed(seed: int) -> int:
@@ -111,3 +117,62 @@ def add_demonstrations(
     stats["mean_reward"] = reward_sum / stats["steps"]
     stats["mean_cost"] = cost_sum / stats["steps"]
     return stats
+
+
+def _dummy_vec_env(venv: Any) -> Any:
+    """The ``DummyVecEnv`` under ``venv``'s VecEnv wrappers; a one-line error for any other kind."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecEnvWrapper
+
+    while isinstance(venv, VecEnvWrapper):
+        venv = venv.venv
+    if not isinstance(venv, DummyVecEnv):
+        raise ValueError(
+            f"driver labels read each scene's state in this process: they need a DummyVecEnv "
+            f"(train --vec-env dummy), got {type(venv).__name__}"
+        )
+    return venv
+
+
+class DriverLabelCallback(BaseCallback):
+    """Every ``every`` env steps, the scripted driver's action in each of the learner's current
+    states joins DSACH's behaviour-cloning set (:meth:`sb3_dsach.DSACH.append_demonstrations`).
+
+    The driver reads each scene's state (it changes nothing), so the training env must be a
+    ``DummyVecEnv`` of ``multilane-v0``. The pairs are the state the learner acts in next
+    (SB3's ``new_obs``; after an episode's end the next episode's first state) and the driver's
+    action there, scaled as the replay buffer stores actions. They are labels only: the replay
+    buffer and the learner's own actions are unchanged.
+
+    :param every: label every ``every``-th env step (of all ``n_envs`` scenes at once)
+    :param driver: a key of :data:`sb3_dsach.envs.scripted.SCRIPTED_DRIVERS`
+    :param driver_kwargs: the driver's parameters (default ``follow_reference=True``)
+    """
+
+    def __init__(self, every: int = 1, driver: str = "idm", driver_kwargs: dict[str, Any] | None = None):
+        super().__init__()
+        if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
+            raise ValueError(f"driver labels need every >= 1 env steps, got {every!r}")
+        self.every = int(every)
+        self.driver = driver
+        self.driver_kwargs = {"follow_reference": True, **(driver_kwargs or {})}
+        self.labels = 0
+        self._drivers: list[Any] = []
+
+    def _on_training_start(self) -> None:
+        from sb3_dsach.envs.scripted import make_scripted_driver
+
+        if not hasattr(self.model, "append_demonstrations"):
+            raise ValueError(f"driver labels feed DSACH's demonstration_weight term, got {type(self.model).__name__}")
+        venv = _dummy_vec_env(self.training_env)
+        self._drivers = [make_scripted_driver(self.driver, e, **self.driver_kwargs) for e in venv.envs]
+        self._label(self.model._last_obs)
+
+    def _on_step(self) -> bool:
+        if self.n_calls % self.every == 0:
+            self._label(self.locals["new_obs"])
+        return True
+
+    def _label(self, obs: np.ndarray) -> None:
+        actions = np.stack([d() for d in self._drivers]).astype(np.float32)
+        self.model.append_demonstrations(obs, self.model.policy.scale_action(actions))
+        self.labels += len(actions)

@@ -286,6 +286,15 @@ def build_parser() -> argparse.ArgumentParser:
         "0: none; on --resume only for that term) (default: %(default)s)",
     )
     parser.add_argument(
+        "--driver-labels",
+        type=int,
+        default=0,
+        metavar="K",
+        help="every K env steps the scripted driver labels the learner's own states with its action, and the "
+        "pairs join DSACH's demonstration_weight term (DAgger; multilane-v0 with --vec-env dummy, which auto "
+        "picks; not checkpointed; 0: off) (default: %(default)s)",
+    )
+    parser.add_argument(
         "--demonstration-driver",
         default="idm",
         help="the scripted driver of --demonstrations (sb3_dsach.envs.scripted) (default: %(default)s)",
@@ -466,6 +475,9 @@ def train(
     demonstrations = getattr(args, "demonstrations", 0)
     if demonstrations < 0:
         raise ValueError(f"--demonstrations must be >= 0, got {demonstrations}")
+    driver_labels = getattr(args, "driver_labels", 0)
+    if driver_labels < 0:
+        raise ValueError(f"--driver-labels must be >= 0, got {driver_labels}")
     init_model = getattr(args, "init_model", None)
     if init_model is not None and not Path(init_model).is_file():
         raise FileNotFoundError(f"--init-model {init_model!r} is not a file")
@@ -498,11 +510,21 @@ def train(
         probe.close()
     setup = prepare_hyperparams(hyperparams, n_actions)
     if demonstrations:
-        _check_demonstrations(args, setup)
-    else:
-        weight = setup.algo_kwargs.get("demonstration_weight", 0.0)
-        if isinstance(weight, (int, float)) and not isinstance(weight, bool) and weight > 0.0:
-            raise ValueError(f"demonstration_weight={weight!r} needs demonstrations: pass --demonstrations N")
+        _check_demonstrations(args, setup, "--demonstrations")
+    weight = setup.algo_kwargs.get("demonstration_weight", 0.0)
+    weighted = isinstance(weight, (int, float)) and not isinstance(weight, bool) and weight > 0.0
+    if driver_labels:
+        _check_demonstrations(args, setup, "--driver-labels")
+        if not weighted:
+            raise ValueError(f"--driver-labels feeds DSACH's demonstration_weight term: set it > 0, got {weight!r}")
+        if args.vec_env == "auto":
+            args.vec_env = "dummy"  # the driver reads each scene's gym env
+        elif args.vec_env != "dummy":
+            raise ValueError(f"--driver-labels reads each scene's state: it needs --vec-env dummy, got {args.vec_env!r}")
+    elif weighted and not demonstrations:
+        raise ValueError(
+            f"demonstration_weight={weight!r} needs demonstrations: pass --demonstrations N or --driver-labels K"
+        )
 
     log_dir = Path(args.log_dir or f"runs/{args.algo}_{args.env}_seed{args.seed}")
     checkpoint_dir = log_dir / CHECKPOINT_DIRNAME
@@ -582,6 +604,11 @@ def train(
         )
     if args.eval_freq > 0:
         own_callbacks.append(_eval_callback(args, setup, log_dir))
+    if driver_labels:
+        from sb3_dsach.workflow.demonstrations import DriverLabelCallback
+
+        own_callbacks.append(DriverLabelCallback(every=driver_labels, driver=args.demonstration_driver))
+        print(f"[train] the scripted {args.demonstration_driver!r} driver labels the learner's states every {driver_labels} env steps")
 
     remaining = setup.n_timesteps - model.num_timesteps
     if remaining > 0:
@@ -617,20 +644,20 @@ def _add_demonstrations(model: Any, args: argparse.Namespace, setup: TrainingSet
     )
 
 
-def _check_demonstrations(args: argparse.Namespace, setup: TrainingSetup) -> None:
-    """``--demonstrations`` needs multilane-v0 (the scripted driver reads its state), a known
-    driver and no ``env_wrapper`` (the driver's transitions come from the bare env)."""
+def _check_demonstrations(args: argparse.Namespace, setup: TrainingSetup, option: str) -> None:
+    """``--demonstrations`` and ``--driver-labels`` need multilane-v0 (the scripted driver reads
+    its state), a known driver and no ``env_wrapper`` (the driver acts on the bare env)."""
     from sb3_dsach.envs.scripted import SCRIPTED_DRIVERS
     from sb3_dsach.envs.vec_env import MULTILANE_IDS
 
     if args.env not in MULTILANE_IDS:
-        raise ValueError(f"--demonstrations drives multilane-v0 with a scripted driver, got env {args.env!r}")
+        raise ValueError(f"{option} drives multilane-v0 with a scripted driver, got env {args.env!r}")
     if args.demonstration_driver not in SCRIPTED_DRIVERS:
         raise ValueError(
             f"--demonstration-driver must be one of {sorted(SCRIPTED_DRIVERS)}, got {args.demonstration_driver!r}"
         )
     if setup.env_wrapper is not None:
-        raise ValueError("--demonstrations stores the bare env's transitions; the config's env_wrapper changes them")
+        raise ValueError(f"{option} reads the bare env's states; the config's env_wrapper changes them")
 
 
 def _buffer_size(model: Any) -> int | None:
