@@ -58,6 +58,10 @@ MODELS = [
     _run_row(f"11: as 9 with 200k scripted-driver steps in the replay buffer, seed {seed}", D / f"dm07_seed{seed}") for seed in (0, 1)
 ] + [
     _run_row(f"11: as 11 with their behaviour-cloning term (demonstration_weight 1), seed {seed}", D / f"bc07_seed{seed}") for seed in (0, 1)
+] + [
+    _run_row(f"12: as 11 with demonstration_weight 5, seed {seed}", D / f"bc5_seed{seed}") for seed in (0, 1)
+] + [
+    _run_row(f"12: as 12 with driver labels on the learner's own states (DAgger), seed {seed}", D / f"dg5_seed{seed}") for seed in (0, 1)
 ]  # fmt: skip
 
 
