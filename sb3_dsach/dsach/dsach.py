@@ -200,7 +200,7 @@ class DSACH(CostCriticDSAC):
             raise ValueError(f"demonstrations need as many observations as actions: {len(obs)}, {len(act)}")
         n_old = 0 if self.demonstrations is None else len(self.demonstrations[0])
         n_new = n_old + len(obs)
-        store = getattr(self, "_demonstration_store", None)
+        store = self._demonstration_store
         if store is None or len(store[0]) < n_new:
             capacity = max(n_new, 2 * (0 if store is None else len(store[0])), 1024)
             grown = (
