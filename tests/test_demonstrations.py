@@ -217,6 +217,46 @@ def test_driver_labels_join_the_demonstrations_and_every_k_steps():
     assert th.equal(obs[:10], first[0]) and th.equal(act[:10], first[1])
 
 
+class _StubDriver:
+    """A driver whose action and desired acceleration are given (``last`` as IDMDriver's)."""
+
+    def __init__(self, action, acceleration):
+        self.action, self.last = np.asarray(action, dtype=np.float32), {"acceleration": acceleration}
+
+    def __call__(self, obs=None):
+        return self.action
+
+
+def test_braking_labels_join_brake_repeat_times():
+    model = _model(1, demonstration_weight=1.0)
+    callback = DriverLabelCallback(every=1, brake_repeat=3, brake_threshold=0.5)
+    callback.init_callback(model)
+    # three scenes: braking at -1.2 m/s^2, at exactly the threshold, and speeding up
+    callback._drivers = [_StubDriver([-1, 0.5], -1.2), _StubDriver([-0.5, 0], -0.5), _StubDriver([1, -1], 0.3)]
+    obs = np.arange(3 * 93, dtype=np.float32).reshape(3, 93)
+    callback._label(obs)
+    got_obs, got_act = (t.numpy() for t in model.demonstrations)
+    assert (callback.labels, callback.braking_labels) == (3, 2)
+    # each scene once, then the braking ones twice more
+    np.testing.assert_array_equal(got_obs, obs[[0, 1, 2, 0, 0, 1, 1]])
+    np.testing.assert_allclose(got_act, np.array([[-1, 0.5], [-0.5, 0], [1, -1]])[[0, 1, 2, 0, 0, 1, 1]])
+
+
+def test_the_drivers_desired_acceleration_is_the_one_its_action_reaches_for():
+    from sb3_dsach.envs.dynamics import AX_MAX, AX_MIN, DELTA_AX_MAX
+
+    env = gym.make("multilane-v0", config=CONFIG)
+    driver = make_scripted_driver("idm", env, follow_reference=True)
+    env.reset(seed=3)
+    for _ in range(60):
+        a_x = env.unwrapped.a_x
+        action = driver()
+        acc = driver.last["acceleration"]
+        assert AX_MIN <= acc <= AX_MAX
+        assert action[0] == pytest.approx(np.clip((acc - a_x) / DELTA_AX_MAX, -1, 1), abs=1e-6)
+        env.step(action)
+
+
 def test_append_demonstrations_grows_and_keeps_what_it_holds():
     model = _model(1)
     rng = np.random.default_rng(0)
@@ -233,6 +273,11 @@ def test_append_demonstrations_grows_and_keeps_what_it_holds():
 def test_driver_labels_refuse_what_they_cannot_label():
     with pytest.raises(ValueError, match="every >= 1 env steps, got 0"):
         DriverLabelCallback(every=0)
+    with pytest.raises(ValueError, match="brake_repeat >= 1 copies, got 0"):
+        DriverLabelCallback(brake_repeat=0)
+    for bad in (0.0, -1.0, float("nan"), True):
+        with pytest.raises(ValueError, match=f"brake_threshold must be a finite deceleration > 0 m/s.2, got {bad!r}"):
+            DriverLabelCallback(brake_threshold=bad)
     from sb3_dsach.envs.vec_env import make_multilane_vec_env
 
     model = DSACH("MlpPolicy", make_multilane_vec_env(2, config=CONFIG), learning_starts=10,
@@ -247,8 +292,8 @@ def test_train_driver_labels_feed_the_cloning_term(tmp_path, capsys):
             str(out), "--checkpoint-freq", "0", "--no-tensorboard", "--verbose", "0",
             "-params", "n_envs:2", "learning_starts:10", "buffer_size:500", "batch_size:16",
             "policy_kwargs:dict(net_arch=[16])", "demonstration_weight:1.0", "policy_delay:1"]  # fmt: skip
-    assert main(args) == 0
-    assert "driver labels the learner's states every 2 env steps" in capsys.readouterr().out
+    assert main([*args, "--brake-label-repeat", "3"]) == 0
+    assert "driver labels the learner's states every 2 env steps (braking labels 3 times)" in capsys.readouterr().out
     assert "vec_env: dummy" in (out / "config.yml").read_text()  # auto picks the env the driver can read
     assert (out / "model.zip").is_file()
 
@@ -263,6 +308,8 @@ def test_train_driver_labels_feed_the_cloning_term(tmp_path, capsys):
             "it needs --vec-env dummy, got 'batched'",
         ),
         (["--driver-labels", "2", "--env", "Pendulum-v1"], "--driver-labels drives multilane-v0 .* 'Pendulum-v1'"),
+        (["--driver-labels", "2", "--brake-label-repeat", "0"], "--brake-label-repeat must be >= 1, got 0"),
+        (["--brake-label-repeat", "2"], "--brake-label-repeat 2 repeats driver labels: pass --driver-labels K"),
     ],
 )
 def test_train_refuses_bad_driver_label_options(tmp_path, extra, message):

@@ -61,8 +61,9 @@ action, ``Delta a_x`` <= 0.25 m/s^2 per step, clipped to [-1, 1]):
    increment (<= 0.0065 rad per step).
 
 ``driver.last`` holds the latest decision (``reason``: "free", "follow" or "yield jK";
-the leader gap and speed, the speed cap, the stop distance, the conflicting crossing
-vehicle) for plots and debugging.
+the desired ``acceleration`` [m/s^2]; the leader gap and speed, the speed cap, the stop
+distance, the conflicting crossing vehicle) for plots, debugging and
+``train --brake-label-repeat``.
 """
 
 from __future__ import annotations
@@ -476,15 +477,17 @@ class IDMDriver:
                 acc = a_stop
             elif reason.startswith("yield"):
                 reason = "follow" if gap is not None else "free"
+        acc = min(max(acc, AX_MIN), AX_MAX)
         self.last = {
             "reason": reason,
+            "acceleration": acc,
             "gap": gap,
             "v_lead": v_lead,
             "v0": v0,
             "stop": stop,
             "conflict": self._conflict,
         }
-        return min(max(acc, AX_MIN), AX_MAX)
+        return acc
 
     def _exit_blocked(self, lane: int, lo: float, hi: float) -> bool:
         """Is the ego's lane beyond the conflict interval too full to clear the area (a slow leader there)?"""

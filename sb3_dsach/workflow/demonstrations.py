@@ -22,6 +22,7 @@ only for the behaviour-cloning term: the checkpointed buffer holds the transitio
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -143,19 +144,40 @@ class DriverLabelCallback(BaseCallback):
     action there, scaled as the replay buffer stores actions. They are labels only: the replay
     buffer and the learner's own actions are unchanged.
 
+    A label where the driver brakes (its desired acceleration, ``driver.last["acceleration"]``,
+    at most ``-brake_threshold``) joins ``brake_repeat`` times: the uniform draw of the cloning
+    term then weighs it ``brake_repeat`` times (beyond DAgger; the states where the learner
+    fails to brake are rare among the labels).
+
     :param every: label every ``every``-th env step (of all ``n_envs`` scenes at once)
     :param driver: a key of :data:`sb3_dsach.envs.scripted.SCRIPTED_DRIVERS`
     :param driver_kwargs: the driver's parameters (default ``follow_reference=True``)
+    :param brake_repeat: copies of a braking label (1: every label once)
+    :param brake_threshold: the deceleration [m/s^2, > 0] from which a label counts as braking
     """
 
-    def __init__(self, every: int = 1, driver: str = "idm", driver_kwargs: dict[str, Any] | None = None):
+    def __init__(
+        self,
+        every: int = 1,
+        driver: str = "idm",
+        driver_kwargs: dict[str, Any] | None = None,
+        brake_repeat: int = 1,
+        brake_threshold: float = 0.5,
+    ):
         super().__init__()
         if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
             raise ValueError(f"driver labels need every >= 1 env steps, got {every!r}")
+        if isinstance(brake_repeat, bool) or not isinstance(brake_repeat, (int, np.integer)) or brake_repeat < 1:
+            raise ValueError(f"braking labels need brake_repeat >= 1 copies, got {brake_repeat!r}")
+        if isinstance(brake_threshold, bool) or not (isinstance(brake_threshold, (int, float)) and math.isfinite(brake_threshold) and brake_threshold > 0):
+            raise ValueError(f"brake_threshold must be a finite deceleration > 0 m/s^2, got {brake_threshold!r}")
         self.every = int(every)
         self.driver = driver
         self.driver_kwargs = {"follow_reference": True, **(driver_kwargs or {})}
+        self.brake_repeat = int(brake_repeat)
+        self.brake_threshold = float(brake_threshold)
         self.labels = 0
+        self.braking_labels = 0
         self._drivers: list[Any] = []
 
     def _on_training_start(self) -> None:
@@ -174,5 +196,11 @@ class DriverLabelCallback(BaseCallback):
 
     def _label(self, obs: np.ndarray) -> None:
         actions = np.stack([d() for d in self._drivers]).astype(np.float32)
-        self.model.append_demonstrations(obs, self.model.policy.scale_action(actions))
-        self.labels += len(actions)
+        braking = np.array([d.last["acceleration"] <= -self.brake_threshold for d in self._drivers])
+        actions = self.model.policy.scale_action(actions)
+        if self.brake_repeat > 1 and braking.any():
+            extra = np.repeat(np.flatnonzero(braking), self.brake_repeat - 1)
+            obs, actions = np.concatenate([obs, obs[extra]]), np.concatenate([actions, actions[extra]])
+        self.model.append_demonstrations(obs, actions)
+        self.labels += len(braking)
+        self.braking_labels += int(braking.sum())

@@ -295,6 +295,14 @@ def build_parser() -> argparse.ArgumentParser:
         "picks; not checkpointed; 0: off) (default: %(default)s)",
     )
     parser.add_argument(
+        "--brake-label-repeat",
+        type=int,
+        default=1,
+        metavar="R",
+        help="with --driver-labels: a label where the driver brakes (desired deceleration >= 0.5 m/s^2) joins "
+        "the cloning set R times (beyond DAgger; 1: every label once) (default: %(default)s)",
+    )
+    parser.add_argument(
         "--demonstration-driver",
         default="idm",
         help="the scripted driver of --demonstrations (sb3_dsach.envs.scripted) (default: %(default)s)",
@@ -478,6 +486,11 @@ def train(
     driver_labels = getattr(args, "driver_labels", 0)
     if driver_labels < 0:
         raise ValueError(f"--driver-labels must be >= 0, got {driver_labels}")
+    brake_repeat = getattr(args, "brake_label_repeat", 1)
+    if brake_repeat < 1:
+        raise ValueError(f"--brake-label-repeat must be >= 1, got {brake_repeat}")
+    if brake_repeat > 1 and not driver_labels:
+        raise ValueError(f"--brake-label-repeat {brake_repeat} repeats driver labels: pass --driver-labels K")
     init_model = getattr(args, "init_model", None)
     if init_model is not None and not Path(init_model).is_file():
         raise FileNotFoundError(f"--init-model {init_model!r} is not a file")
@@ -607,8 +620,12 @@ def train(
     if driver_labels:
         from sb3_dsach.workflow.demonstrations import DriverLabelCallback
 
-        own_callbacks.append(DriverLabelCallback(every=driver_labels, driver=args.demonstration_driver))
-        print(f"[train] the scripted {args.demonstration_driver!r} driver labels the learner's states every {driver_labels} env steps")
+        repeat = getattr(args, "brake_label_repeat", 1)
+        own_callbacks.append(DriverLabelCallback(every=driver_labels, driver=args.demonstration_driver, brake_repeat=repeat))
+        print(
+            f"[train] the scripted {args.demonstration_driver!r} driver labels the learner's states every {driver_labels} env steps"
+            + (f" (braking labels {repeat} times)" if repeat > 1 else "")
+        )
 
     remaining = setup.n_timesteps - model.num_timesteps
     if remaining > 0:
