@@ -7,6 +7,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import sb3_dsach  # noqa: F401  (registers multilane-v0)
@@ -229,6 +230,7 @@ class _StubDriver:
 
 def test_braking_labels_join_brake_repeat_times():
     model = _model(1, demonstration_weight=1.0)
+    model.set_logger(Logger(folder=None, output_formats=[]))
     callback = DriverLabelCallback(every=1, brake_repeat=3, brake_threshold=0.5)
     callback.init_callback(model)
     # three scenes: braking at -1.2 m/s^2, at exactly the threshold, and speeding up
@@ -237,6 +239,7 @@ def test_braking_labels_join_brake_repeat_times():
     callback._label(obs)
     got_obs, got_act = (t.numpy() for t in model.demonstrations)
     assert (callback.labels, callback.braking_labels) == (3, 2)
+    assert model.logger.name_to_value["demonstrations/braking_label_share"] == pytest.approx(2 / 3)
     # each scene once, then the braking ones twice more
     np.testing.assert_array_equal(got_obs, obs[[0, 1, 2, 0, 0, 1, 1]])
     np.testing.assert_allclose(got_act, np.array([[-1, 0.5], [-0.5, 0], [1, -1]])[[0, 1, 2, 0, 0, 1, 1]])

@@ -204,3 +204,5 @@ class DriverLabelCallback(BaseCallback):
         self.model.append_demonstrations(obs, actions)
         self.labels += len(braking)
         self.braking_labels += int(braking.sum())
+        self.logger.record("demonstrations/driver_labels", self.labels)
+        self.logger.record("demonstrations/braking_label_share", self.braking_labels / self.labels)
