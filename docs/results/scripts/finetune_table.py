@@ -62,6 +62,12 @@ MODELS = [
     _run_row(f"12: as 11 with demonstration_weight 5, seed {seed}", D / f"bc5_seed{seed}") for seed in (0, 1)
 ] + [
     _run_row(f"12: as 12 with driver labels on the learner's own states (DAgger), seed {seed}", D / f"dg5_seed{seed}") for seed in (0, 1)
+] + [
+    _run_row(f"13: the shipped dg5 seed 0 + 0.3e6 with dg5's settings (second DAgger round), seed {seed}", D / f"dgr2_seed{seed}") for seed in (0, 1)
+] + [
+    _run_row(f"13: as 13 with demonstration_weight 20, seed {seed}", D / f"dgw20_seed{seed}") for seed in (0, 1)
+] + [
+    _run_row(f"13: as 13 with braking labels 5 times, seed {seed}", D / f"dgb5_seed{seed}") for seed in (0, 1)
 ]  # fmt: skip
 
 
