@@ -68,6 +68,8 @@ MODELS = [
     _run_row(f"13: as 13 with demonstration_weight 20, seed {seed}", D / f"dgw20_seed{seed}") for seed in (0, 1)
 ] + [
     _run_row(f"13: as 13 with braking labels 5 times, seed {seed}", D / f"dgb5_seed{seed}") for seed in (0, 1)
+] + [
+    _run_row(f"13: as 13 with demonstration_weight 50, seed {seed}", D / f"dgw50_seed{seed}") for seed in (0, 1)
 ]  # fmt: skip
 
 
