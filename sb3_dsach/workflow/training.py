@@ -620,11 +620,12 @@ def train(
     if driver_labels:
         from sb3_dsach.workflow.demonstrations import DriverLabelCallback
 
-        repeat = getattr(args, "brake_label_repeat", 1)
-        own_callbacks.append(DriverLabelCallback(every=driver_labels, driver=args.demonstration_driver, brake_repeat=repeat))
+        own_callbacks.append(
+            DriverLabelCallback(every=driver_labels, driver=args.demonstration_driver, brake_repeat=brake_repeat)
+        )
         print(
             f"[train] the scripted {args.demonstration_driver!r} driver labels the learner's states every {driver_labels} env steps"
-            + (f" (braking labels {repeat} times)" if repeat > 1 else "")
+            + (f" (braking labels {brake_repeat} times)" if brake_repeat > 1 else "")
         )
 
     remaining = setup.n_timesteps - model.num_timesteps

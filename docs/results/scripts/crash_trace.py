@@ -14,13 +14,13 @@ import argparse
 
 import numpy as np
 
+from sb3_dsach.envs.observation import BLOCKS, N_SURROUNDING, SUR_FEATURES
 from sb3_dsach.envs.scripted import make_scripted_driver
+from sb3_dsach.workflow.evaluation.metrics import episode_outcome
 from sb3_dsach.workflow.evaluation.rollout import rollout_episode
 from sb3_dsach.workflow.evaluation.scenarios import evaluation_config, make_env
 from sb3_dsach.workflow.models import load_model
 from sb3_dsach.workflow.reference_selection import ReferenceSelector
-
-SUR_START, SLOTS, FEATURES = 29, 8, 8  # o_sur: 8 slots of x, y, cos, sin, v, length, width, mask
 
 
 def main() -> None:
@@ -46,13 +46,11 @@ def main() -> None:
         return mu
 
     records = rollout_episode(env, agent, args.seed, episode=0, selector=selector)
-    end = records[-1]
-    outcome = "collision" if end["crashed"] else "out of area" if end["out_of_area"] else "arrival" if end["arrived"] else "time-out"
-    print(f"seed {args.seed}: {outcome} after {len(records)} steps")
+    print(f"seed {args.seed}: {episode_outcome(records[-1])} after {len(records)} steps")
     print("step  x[m]  u[m/s]  mu_a0  driver_a0  driver(reason, acc)  cost  crossing vehicles observed [slot x y v]")
     for t in range(max(len(rows) - args.last, 0), len(rows), args.every):
         x, u, mu0, d0, last, o = rows[t]
-        slots = o[SUR_START:].reshape(SLOTS, FEATURES)
+        slots = o[BLOCKS["o_sur"] :].reshape(N_SURROUNDING, SUR_FEATURES)  # x, y, cos, sin, v, length, width, mask
         seen = " ".join(
             f"[{k}] {s[0]:5.1f} {s[1]:5.1f} {s[4]:4.1f}" for k, s in enumerate(slots) if s[7] > 0.5 and abs(s[3]) > 0.5
         )
