@@ -30,6 +30,8 @@ OBSERVATION_SCALES: dict[str, float] = {
     "sur_v": 0.1,  # surrounding vehicle speed [m/s]
     "sur_size": 0.2,  # surrounding vehicle length / width [m]
     "mask": 1.0,
+    "conflict_d": 0.02,  # distances to the next conflict area's entry and exit [m] (conflict_observation)
+    "conflict_t": 0.1,  # when a committed crossing vehicle enters / leaves the ego's path [s]
 }
 
 #: Reward weights of the paper's table.
@@ -129,6 +131,9 @@ MULTILANE_DEFAULTS: dict[str, Any] = {
     # observation
     "surrounding_vehicles": 8,  # M
     "perception_distance": 80.0,  # [m] vehicles farther than this are not observed
+    # o_conf (5 more floats, 98 in all): the next conflict area of the ego's lane within the
+    # perception distance, and when committed crossing vehicles enter / leave the ego's path there
+    "conflict_observation": False,
     # slots go first to the ego's lane ahead (d_front), then to same-direction neighbours from
     # observation_behind behind to d_front ahead, then to crossing vehicles on the ego's path
     "observation_behind": 30.0,  # [m]
@@ -260,7 +265,7 @@ def validate_config(config: dict[str, Any]) -> None:
                 f"{n_j} junctions (first at up to {first[1]} m, spacing up to {spacing[1]} m) do not fit "
                 f"on config['route_length'] = {route!r} m; lengthen the route or lower config['junctions']"
             )
-    for key in ("crossing_traffic", "arrival_terminates"):
+    for key in ("crossing_traffic", "arrival_terminates", "conflict_observation"):
         if not isinstance(config[key], bool):
             raise ValueError(f"config[{key!r}] must be a bool, got {config[key]!r}")
     _range(config, "crossing_flow_range", 0.0, 3600.0 / float(config["min_time_headway"]))

@@ -22,11 +22,12 @@ from gymnasium import spaces
 from highway_env.envs.common.abstract import AbstractEnv
 
 from sb3_dsach.envs.config import MULTILANE_DEFAULTS, validate_config
+from sb3_dsach.envs.conflicts import conflict_block
 from sb3_dsach.envs.dynamics import DEFAULT_PARAMS, apply_action, bicycle_step
 from sb3_dsach.envs.observation import (
-    OBS_SIZE,
     assemble,
     observation_scale_vector,
+    observation_size,
     reference_errors,
     slot_priority,
     surrounding_block,
@@ -47,7 +48,8 @@ class MultiLaneEnv(AbstractEnv):
     """Multi-lane highway with junctions, IDM/MOBIL traffic and a dynamic-bicycle ego.
 
     Action: ``Box(-1, 1, (2,))``, increments of (a_x, delta) (clipped, SB3 convention).
-    Observation: ``Box((93,))`` float32, see :mod:`sb3_dsach.envs.observation`.
+    Observation: ``Box((93,))`` float32, see :mod:`sb3_dsach.envs.observation` (``Box((98,))`` with
+    ``config["conflict_observation"]``: :mod:`sb3_dsach.envs.conflicts`).
     Reward: :func:`sb3_dsach.envs.rewards.reward_terms`; safety cost in ``info["cost"]``.
     """
 
@@ -90,7 +92,8 @@ class MultiLaneEnv(AbstractEnv):
         """Fixed spaces: the observation/action types of highway-env are not used."""
         self.observation_type = None
         self.action_type = None
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(OBS_SIZE,), dtype=np.float32)
+        size = observation_size(bool(self.config["conflict_observation"]))
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
 
     # ------------------------------------------------------------------ episode
@@ -99,6 +102,7 @@ class MultiLaneEnv(AbstractEnv):
         if options and "config" in options:
             self.configure(options["config"])
         validate_config(self.config)
+        self.define_spaces()
         self.update_metadata()
         self.time = 0.0
         self.steps = 0
@@ -113,7 +117,8 @@ class MultiLaneEnv(AbstractEnv):
         cfg = self.config
         rng = self.np_random
         self._dt = 1.0 / float(cfg["policy_frequency"])
-        self._scale = observation_scale_vector(cfg["observation_scales"])
+        self._conflict = bool(cfg["conflict_observation"])
+        self._scale = observation_scale_vector(cfg["observation_scales"], self._conflict)
         self._previews = [float(t) for t in cfg["preview_times"]]
         self._ego_length = float(cfg["ego_length"])
         self._ego_width = float(cfg["ego_width"])
@@ -270,8 +275,11 @@ class MultiLaneEnv(AbstractEnv):
         rterms = reward_terms(e_y, e_v, e_phi, w, self.a_x, self.delta, d_a_x, d_delta, self._rw)
         o_b = (d_left, d_right)
         o_ego = (u, v, w, self.delta, self.a_x, self.delta_prev, self.a_x_prev)
-        self._blocks = (o_b, o_ego, o_sur)
-        obs = assemble(o_b, o_ego, o_ref, o_sur, self._scale)
+        o_conf = None
+        if self._conflict:
+            o_conf = conflict_block(g, self.traffic, x, y, self._ego_length, self._ego_width, self._perception)
+        self._blocks = (o_b, o_ego, o_sur, o_conf)
+        obs = assemble(o_b, o_ego, o_ref, o_sur, self._scale, o_conf)
         if crashed:
             event = "collision"
         elif out_of_area:
@@ -329,14 +337,14 @@ class MultiLaneEnv(AbstractEnv):
         (same v_ref); ``None`` where that lane does not exist. No state change.
         """
         _, y, phi, u, _, _ = self.state
-        o_b, o_ego, o_sur = self._blocks
+        o_b, o_ego, o_sur, o_conf = self._blocks
         out: dict[str, np.ndarray | None] = {}
         for name, lane in self._candidate_lanes().items():
             if lane is None:
                 out[name] = None
                 continue
             o_ref = reference_errors(y, phi, u, self.geometry.lane_centre(lane), self.v_ref, self._previews)
-            out[name] = assemble(o_b, o_ego, o_ref, o_sur, self._scale)
+            out[name] = assemble(o_b, o_ego, o_ref, o_sur, self._scale, o_conf)
         return out
 
     def set_reference(self, choice: str) -> None:
@@ -370,7 +378,7 @@ class MultiLaneEnv(AbstractEnv):
     @property
     def observation_scale(self) -> np.ndarray:
         """Per-feature scale of the observation (divide by it to get SI values)."""
-        return observation_scale_vector(self.config["observation_scales"])
+        return observation_scale_vector(self.config["observation_scales"], bool(self.config["conflict_observation"]))
 
     # ------------------------------------------------------------------ scripted scenes (tests, demos)
     def place_scene(

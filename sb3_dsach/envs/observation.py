@@ -1,8 +1,10 @@
 """The 93-float observation (pure functions).
 
-Order: ``o_b`` (2) | ``o_ego`` (7) | ``o_ref`` (4 previews x 5) | ``o_sur`` (M = 8 slots x 8).
-Every feature is multiplied by a fixed scale from ``config["observation_scales"]``
-(:func:`observation_scale_vector`); dividing by that vector gives SI values back.
+Order: ``o_b`` (2) | ``o_ego`` (7) | ``o_ref`` (4 previews x 5) | ``o_sur`` (M = 8 slots x 8),
+and with ``config["conflict_observation"]`` on, ``o_conf`` (5, :func:`sb3_dsach.envs.conflicts.conflict_block`)
+after them (98 floats). Every feature is multiplied by a fixed scale from
+``config["observation_scales"]`` (:func:`observation_scale_vector`); dividing by that vector
+gives SI values back.
 """
 
 from __future__ import annotations
@@ -12,16 +14,23 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from sb3_dsach.envs.conflicts import CONFLICT_FEATURES
+
 N_SURROUNDING = 8
 SUR_FEATURES = 8
 OBS_SIZE = 2 + 7 + 4 * 5 + N_SURROUNDING * SUR_FEATURES  # 93
 
 #: Start index of each block in the observation vector.
-BLOCKS = {"o_b": 0, "o_ego": 2, "o_ref": 9, "o_sur": 29}
+BLOCKS = {"o_b": 0, "o_ego": 2, "o_ref": 9, "o_sur": 29, "o_conf": OBS_SIZE}
 
 
-def observation_scale_vector(scales: Mapping[str, float]) -> np.ndarray:
-    """The per-feature scale of each of the 93 entries."""
+def observation_size(conflict: bool = False) -> int:
+    """Length of the observation: 93, or 98 with the conflict block."""
+    return OBS_SIZE + (CONFLICT_FEATURES if conflict else 0)
+
+
+def observation_scale_vector(scales: Mapping[str, float], conflict: bool = False) -> np.ndarray:
+    """The per-feature scale of each of the 93 entries (98 with ``conflict``)."""
     o_b = [scales["d"]] * 2
     o_ego = [
         scales["v_x"],
@@ -43,8 +52,9 @@ def observation_scale_vector(scales: Mapping[str, float]) -> np.ndarray:
         scales["sur_size"],
         scales["mask"],
     ] * N_SURROUNDING
-    vec = np.array(o_b + o_ego + o_ref + o_sur, dtype=np.float64)
-    assert vec.size == OBS_SIZE
+    o_conf = [scales["mask"], scales["conflict_d"], scales["conflict_d"], scales["conflict_t"], scales["conflict_t"]]
+    vec = np.array(o_b + o_ego + o_ref + o_sur + (o_conf if conflict else []), dtype=np.float64)
+    assert vec.size == observation_size(conflict)
     return vec
 
 
@@ -151,13 +161,20 @@ def surrounding_block(
 
 
 def assemble(
-    o_b: Sequence[float], o_ego: Sequence[float], o_ref: Sequence[float], o_sur: np.ndarray, scale: np.ndarray
+    o_b: Sequence[float],
+    o_ego: Sequence[float],
+    o_ref: Sequence[float],
+    o_sur: np.ndarray,
+    scale: np.ndarray,
+    o_conf: Sequence[float] | None = None,
 ) -> np.ndarray:
-    """Concatenate the blocks and apply the scales -> float32 vector of 93."""
-    vec = np.empty(OBS_SIZE)
+    """Concatenate the blocks and apply the scales -> float32 vector of 93 (98 with ``o_conf``)."""
+    vec = np.empty(observation_size(o_conf is not None))
     vec[0:2] = o_b
     vec[2:9] = o_ego
     vec[9:29] = o_ref
-    vec[29:] = o_sur
+    vec[29:OBS_SIZE] = o_sur
+    if o_conf is not None:
+        vec[OBS_SIZE:] = o_conf
     vec *= scale
     return vec.astype(np.float32)

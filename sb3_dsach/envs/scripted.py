@@ -73,47 +73,13 @@ from typing import Any
 
 import numpy as np
 
+from sb3_dsach.envs.conflicts import crossing_occupancy, ego_path, travel_time
 from sb3_dsach.envs.dynamics import AX_MAX, AX_MIN, DELTA_AX_MAX, DELTA_STEER_MAX, STEER_MAX
-from sb3_dsach.envs.traffic import (
-    CBX,
-    CBY,
-    CCOMMIT,
-    CDX,
-    CDY,
-    CHOLD,
-    CLEN,
-    CS,
-    CV,
-    CVDES,
-    CWID,
-    DIR,
-    LEN,
-    WID,
-    V,
-    X,
-    Y,
-)
+from sb3_dsach.envs.traffic import DIR, LEN, WID, V, X, Y
 
 _WHEELBASE = 1.06 + 1.85  # lf + lr of the ego's bicycle model [m]
 
 __all__ = ["SCRIPTED_DRIVERS", "IDMDriver", "make_scripted_driver"]
-
-
-def travel_time(distance: float, v0: float, acc: float, v_max: float) -> float:
-    """Time to cover ``distance`` from speed ``v0`` accelerating at ``acc`` up to ``v_max``.
-
-    ``inf`` when the distance is never covered (no speed and no acceleration).
-    """
-    if distance <= 0.0:
-        return 0.0
-    v0 = max(v0, 0.0)
-    if acc <= 0.0 or v0 >= v_max:
-        return distance / v0 if v0 > 1e-6 else math.inf
-    t1 = (v_max - v0) / acc
-    d1 = v0 * t1 + 0.5 * acc * t1 * t1
-    if distance <= d1:
-        return (math.sqrt(v0 * v0 + 2.0 * acc * distance) - v0) / acc
-    return t1 + (distance - d1) / v_max
 
 
 def idm_desired_acceleration(
@@ -280,10 +246,7 @@ class IDMDriver:
         edge of the ego's lane (``CHOLD``) is not on the ego's path.
         """
         e = self._u
-        yc = e.geometry.lane_centre(lane)
-        hw = 0.5 * float(e.config["ego_width"]) + self.path_margin
-        y = e.state[1]
-        return min(yc, y) - hw, max(yc, y) + hw
+        return ego_path(e.state[1], e.geometry.lane_centre(lane), float(e.config["ego_width"]), self.path_margin)
 
     def _crossing_times(self, ji: int, lane: int) -> dict[str, np.ndarray]:
         """Per crossing vehicle of junction ``ji`` that still matters to the ego's band.
@@ -298,41 +261,10 @@ class IDMDriver:
         tr = self._u.traffic
         jn = self._u.geometry.junctions[ji]
         cols = np.flatnonzero(tr.cross_j == ji)
-        c = tr.cross[:, cols]
-        s, v = c[CS], c[CV]
-        v_max = np.maximum(np.maximum(c[CVDES], 1.0), v)
         y_lo, y_hi = self._path(lane)
-        # the vehicle's own line (its lateral offset included): y = CBY + s CDY, x = CBX + s CDX
-        ext_y = 0.5 * c[CLEN] * jn.sin + 0.5 * c[CWID] * abs(jn.cos)
-        s_a = (y_lo - ext_y - c[CBY]) / c[CDY]
-        s_b = (y_hi + ext_y - c[CBY]) / c[CDY]
-        s_enter, s_leave = np.minimum(s_a, s_b), np.maximum(s_a, s_b)
-        hold = c[CHOLD]
-        # a held vehicle stops with its centre at CHOLD (where its footprint would enter a lane)
-        waits_before = np.isfinite(hold) & (hold <= s_enter + 0.5) & (v * v <= 10.0 * (hold - s + 0.5))
-        keep = (c[CCOMMIT] > 0.0) & (s < s_leave) & ~waits_before
-        idx = np.flatnonzero(keep)
-        c_in, c_out = np.zeros(idx.size), np.zeros(idx.size)
-        for n, k in enumerate(idx):
-            vk, vm = float(v[k]), float(v_max[k])
-            c_in[n] = travel_time(float(s_enter[k] - s[k]), vk, 3.0, vm)
-            if math.isfinite(hold[k]) and hold[k] < s_leave[k]:
-                c_out[n] = math.inf  # it will wait inside the ego's band
-            else:
-                c_out[n] = travel_time(float(s_leave[k] - s[k]), vk, 1.0, vm)
-        ext_x = 0.5 * c[CLEN, idx] * abs(jn.cos) + 0.5 * c[CWID, idx] * jn.sin
-        xa = c[CBX, idx] + s_enter[idx] * c[CDX, idx]
-        xb = c[CBX, idx] + np.maximum(s_leave[idx], s[idx]) * c[CDX, idx]
-        x_now = c[CBX, idx] + s[idx] * c[CDX, idx]
-        inside = s[idx] >= s_enter[idx]
-        xa = np.where(inside, x_now, xa)
-        return {
-            "col": cols[idx],
-            "c_in": c_in,
-            "c_out": c_out,
-            "x_lo": np.minimum(xa, xb) - ext_x,
-            "x_hi": np.maximum(xa, xb) + ext_x,
-        }
+        occ = crossing_occupancy(tr.cross[:, cols], jn, y_lo, y_hi)
+        occ["col"] = cols[occ.pop("idx")]
+        return occ
 
     def _junctions_near(self, front: float, rear: float) -> list[int]:
         g = self._u.geometry

@@ -142,6 +142,11 @@ class MultiLaneVecEnv(VecEnv):
             MultiLaneEnv(config, render_mode=render_mode if i == 0 else None) for i in range(n_envs)
         ]
         shell = self.shells[0]
+        if shell.config["conflict_observation"]:
+            raise ValueError(
+                "config['conflict_observation'] = True is computed by the single-scene env only; "
+                "use --vec-env dummy (SB3's DummyVecEnv of MultiLaneEnv)"
+            )
         self.render_mode = render_mode
         self.traffic: BatchedTraffic | None = None
         self._actions: np.ndarray | None = None

@@ -107,7 +107,9 @@ class ScenarioEvalCallback(BaseCallback):
         os.makedirs(self.log_dir, exist_ok=True)
         if self.env_config is None:
             self.env_config = evaluation_config()
-        from sb3_dsach.workflow.evaluation import make_env
+        from sb3_dsach.workflow.evaluation import fit_observation, make_env
+
+        self.env_config = fit_observation(self.model, self.env_config)
 
         self._env = make_env(self.env_id, self.env_config)
         self._start_time = time.time()

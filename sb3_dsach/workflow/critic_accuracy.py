@@ -97,10 +97,10 @@ def critic_accuracy(
     import gymnasium as gym
 
     import sb3_dsach  # noqa: F401  (registers multilane-v0)
-    from sb3_dsach.workflow.evaluation import ENV_ID, evaluation_config
+    from sb3_dsach.workflow.evaluation import ENV_ID, evaluation_config, fit_observation
 
     gamma = float(model.gamma)
-    config = evaluation_config(False, env_config)
+    config = fit_observation(model, evaluation_config(False, env_config))
     pred_r, pred_c, tgt_r, tgt_c, episodes, visited = [], [], [], [], [], []
     env = gym.make(ENV_ID, config=config)
     try:

@@ -15,6 +15,7 @@ import os
 import zipfile
 from typing import Any
 
+import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
@@ -23,7 +24,15 @@ from sb3_dsach.workflow.registry import ALGORITHMS, algorithm_class, algorithm_n
 #: keyword arguments that make an off-policy algorithm's ``load`` allocate a 1-transition buffer
 INFERENCE_LOAD_KWARGS: dict[str, Any] = {"buffer_size": 1, "optimize_memory_usage": False}
 
-__all__ = ["INFERENCE_LOAD_KWARGS", "detect_algo", "load_for_inference", "load_model", "warm_start"]
+__all__ = [
+    "INFERENCE_LOAD_KWARGS",
+    "appended_observation",
+    "detect_algo",
+    "load_for_inference",
+    "load_model",
+    "warm_start",
+    "widen_input_columns",
+]
 
 
 def load_for_inference(
@@ -102,7 +111,7 @@ def load_model(path: Any, algo: str | None = None, device: str = "auto") -> Any:
     return load_for_inference(path, algorithm_class(algo), device=device)
 
 
-def warm_start(model: BaseAlgorithm, path: str | os.PathLike) -> None:
+def warm_start(model: BaseAlgorithm, path: str | os.PathLike) -> int:
     """Give ``model`` the weights of the saved model at ``path``: a new run that starts from it.
 
     The policy (actor, critics and their targets), the optimiser states, the saved torch
@@ -113,6 +122,12 @@ def warm_start(model: BaseAlgorithm, path: str | os.PathLike) -> None:
     networks. (An exported model, like the shipped one, has no target networks or Adam moments:
     the targets are rebuilt as copies of the online networks, and the moments start from zero.)
 
+    One difference is taken: this run's observation may append entries to the saved one (the
+    conflict observation, 93 -> 98 floats). The networks' first layers then get zero weights on
+    the new entries (:func:`widen_input_columns`), so the start policy and values are the saved
+    ones; the optimiser moments start from zero.
+
+    :return: the number of observation entries appended (0: the same spaces)
     :raises ValueError: naming the file, when it is not a model of ``model``'s kind
     """
     from stable_baselines3.common.save_util import load_from_zip_file
@@ -128,9 +143,21 @@ def warm_start(model: BaseAlgorithm, path: str | os.PathLike) -> None:
     data, params, variables = load_from_zip_file(name, device=model.device)
     if data is None or not params:
         raise ValueError(f"{name!r} holds no model parameters")
-    for key in ("observation_space", "action_space"):
-        if key in data and data[key] != getattr(model, key):
-            raise ValueError(f"{name!r} was trained with {key} {data[key]}; this run has {getattr(model, key)}")
+    if "action_space" in data and data["action_space"] != model.action_space:
+        raise ValueError(f"{name!r} was trained with action_space {data['action_space']}; this run has {model.action_space}")
+    added = 0
+    if "observation_space" in data and data["observation_space"] != model.observation_space:
+        added = appended_observation(data["observation_space"], model.observation_space)
+        if added is None:
+            raise ValueError(
+                f"{name!r} was trained with observation_space {data['observation_space']}; "
+                f"this run has {model.observation_space}"
+            )
+        old = int(data["observation_space"].shape[0])
+        own = model.get_parameters()  # the optimiser states stay this run's: the moments start from zero
+        own_policy = own["policy"]
+        own["policy"] = {k: widen_input_columns(v, own_policy.get(k), old, added) for k, v in params["policy"].items()}
+        params = own
     try:
         model.set_parameters(params, exact_match=True, device=model.device)
     except (RuntimeError, ValueError) as error:
@@ -146,3 +173,42 @@ def warm_start(model: BaseAlgorithm, path: str | os.PathLike) -> None:
         if tuple(target.shape) != tuple(value.shape):
             raise ValueError(f"{name!r}: {attr} has shape {tuple(value.shape)}, this run's {tuple(target.shape)}")
         target.data.copy_(value.data)
+    return added
+
+
+def appended_observation(saved: Any, new: Any) -> int | None:
+    """How many entries ``new`` appends to ``saved`` (flat float Boxes, the first entries' bounds
+    equal), or None when ``new`` is not ``saved`` with entries appended."""
+    from gymnasium import spaces
+
+    if not (isinstance(saved, spaces.Box) and isinstance(new, spaces.Box)):
+        return None
+    if len(saved.shape) != 1 or len(new.shape) != 1 or new.shape[0] <= saved.shape[0]:
+        return None
+    n = saved.shape[0]
+    same = np.array_equal(saved.low, new.low[:n]) and np.array_equal(saved.high, new.high[:n])
+    return int(new.shape[0] - n) if same and saved.dtype == new.dtype else None
+
+
+def widen_input_columns(saved: Any, target: Any, n_obs: int, added: int) -> Any:
+    """``saved`` with ``added`` zero entries inserted after its first ``n_obs`` inputs, along the
+    one axis where ``target`` (this run's tensor of the same name) is ``added`` longer.
+
+    A network's first layer reads the observation first (the critics then the action), so zero
+    weights on the appended observation entries leave every output unchanged. (The input axis
+    is the last of a ``Linear`` weight, and the second of the critics' stacked ``(members, in,
+    out)`` weight.) Other tensors come back as they are.
+    """
+    import torch as th
+
+    if target is None or tuple(saved.shape) == tuple(target.shape) or saved.dim() != target.dim():
+        return saved
+    axes = [i for i, (a, b) in enumerate(zip(saved.shape, target.shape)) if a != b]
+    if len(axes) != 1 or target.shape[axes[0]] != saved.shape[axes[0]] + added or saved.shape[axes[0]] < n_obs:
+        return saved  # set_parameters names the mismatch
+    axis = axes[0]
+    shape = list(saved.shape)
+    shape[axis] = added
+    zeros = th.zeros(shape, dtype=saved.dtype, device=saved.device)
+    head, tail = saved.narrow(axis, 0, n_obs), saved.narrow(axis, n_obs, saved.shape[axis] - n_obs)
+    return th.cat([head, zeros, tail], dim=axis)

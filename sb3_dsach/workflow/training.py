@@ -343,12 +343,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def resolve_vec_env(vec_env: str, env_id: str, setup: TrainingSetup) -> str:
-    """``--vec-env auto`` -> ``batched`` for multilane-v0 with several scenes and no wrapper, else ``dummy``."""
+    """``--vec-env auto`` -> ``batched`` for multilane-v0 with several scenes, no wrapper and no
+    conflict observation (which only the single-scene env computes), else ``dummy``."""
     from sb3_dsach.envs.vec_env import MULTILANE_IDS
 
     is_multilane = env_id in MULTILANE_IDS
+    config = (setup.env_kwargs or {}).get("config") or {}
+    conflict = bool(config.get("conflict_observation", False)) if isinstance(config, dict) else False
     if vec_env == "auto":
-        return "batched" if is_multilane and setup.n_envs > 1 and setup.env_wrapper is None else "dummy"
+        batched = is_multilane and setup.n_envs > 1 and setup.env_wrapper is None and not conflict
+        return "batched" if batched else "dummy"
     if vec_env == "batched":
         if not is_multilane:
             raise ValueError(f"--vec-env batched steps multilane-v0 scenes only, got env {env_id!r}")
@@ -593,8 +597,10 @@ def train(
         if init_model is not None:
             from sb3_dsach.workflow.models import warm_start
 
-            warm_start(model, init_model)
+            added = warm_start(model, init_model)
             print(f"[train] networks, optimiser states and entropy coefficient from {init_model}")
+            if added:
+                print(f"[train] the observation has {added} entries more than {init_model}'s: zero weights on them")
         if demonstrations:
             demo = _add_demonstrations(model, args, setup, into_buffer=True)
             print(

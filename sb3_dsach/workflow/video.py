@@ -29,6 +29,7 @@ from sb3_dsach.workflow.evaluation import (
     compute_metrics,
     episode_outcome,
     evaluation_config,
+    fit_observation,
     held_out_seeds,
     rollout_episode,
 )
@@ -66,7 +67,7 @@ def record_videos(
     if int(frame_every) != frame_every or frame_every < 1:
         raise ValueError(f"frame_every must be an integer >= 1, got {frame_every!r}")
     seeds = list(seeds) if seeds is not None else held_out_seeds(n_episodes)
-    config = dict(env_config) if env_config is not None else evaluation_config()
+    config = fit_observation(agent, dict(env_config) if env_config is not None else evaluation_config())
     env = gym.make(env_id, config=config, render_mode="rgb_array")
     fps = int(round(float(env.unwrapped.config.get("policy_frequency", 10))))
     env = RecordVideo(

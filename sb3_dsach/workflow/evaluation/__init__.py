@@ -20,6 +20,7 @@ from sb3_dsach.workflow.evaluation.scenarios import (
     LONG_ROUTE_LENGTH,
     VALIDATION_SEED_BASE,
     evaluation_config,
+    fit_observation,
     held_out_seeds,
     make_env,
 )
@@ -38,6 +39,7 @@ __all__ = [
     "episode_outcome",
     "evaluate_policy_scenarios",
     "evaluation_config",
+    "fit_observation",
     "format_metrics",
     "held_out_seeds",
     "load_model",

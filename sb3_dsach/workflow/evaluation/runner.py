@@ -17,7 +17,13 @@ from typing import Any
 from sb3_dsach.workflow.cost_shield import CostShield
 from sb3_dsach.workflow.evaluation.metrics import compute_metrics
 from sb3_dsach.workflow.evaluation.rollout import Agent, rollout_episode
-from sb3_dsach.workflow.evaluation.scenarios import ENV_ID, evaluation_config, held_out_seeds, make_env
+from sb3_dsach.workflow.evaluation.scenarios import (
+    ENV_ID,
+    evaluation_config,
+    fit_observation,
+    held_out_seeds,
+    make_env,
+)
 from sb3_dsach.workflow.models import load_model
 from sb3_dsach.workflow.reference_selection import ReferenceSelector
 from sb3_dsach.workflow.registry import algorithm_name
@@ -116,7 +122,7 @@ def evaluate_policy_scenarios(
         raise ValueError("seeds is empty: evaluate at least one episode")
     if int(n_envs) != n_envs or n_envs < 1:
         raise ValueError(f"n_envs must be an integer >= 1, got {n_envs!r}")
-    config = dict(env_config) if env_config is not None else evaluation_config()
+    config = fit_observation(agent, dict(env_config) if env_config is not None else evaluation_config())
     selection = _wants_selection(agent, reference_selection)
     from tqdm.auto import tqdm
 

@@ -61,3 +61,27 @@ def make_env(env_id: str, config: dict[str, Any], render_mode: str | None = None
 
     return gym.make(env_id, config=config, render_mode=render_mode)
 
+
+def fit_observation(agent: Any, config: dict[str, Any]) -> dict[str, Any]:
+    """``config`` with ``conflict_observation`` on when ``agent`` (an SB3 model) reads the 98-float
+    observation and the config does not say; a one-line ``ValueError`` when the config's
+    observation and the model's differ. Callables (scripted drivers) get ``config`` unchanged.
+    """
+    from sb3_dsach.envs.observation import observation_size
+
+    space = getattr(agent, "observation_space", None)
+    shape = getattr(space, "shape", None)
+    if not shape or len(shape) != 1:
+        return config
+    wanted = int(shape[0])
+    out = dict(config)
+    if "conflict_observation" not in out and wanted == observation_size(True):
+        out["conflict_observation"] = True
+    have = observation_size(bool(out.get("conflict_observation", False)))
+    if have != wanted:
+        raise ValueError(
+            f"the model reads {wanted}-float observations; env config conflict_observation="
+            f"{bool(out.get('conflict_observation', False))} gives {have}"
+        )
+    return out
+
