@@ -39,7 +39,7 @@ def test_safe_gap_cost_from_observations_matches_the_env():
     assert (from_obs <= paid + 1e-4).all()
     same = np.abs(from_obs - paid) <= 1e-4
     assert same.mean() >= 0.9 and (same & (paid > 0.0)).sum() >= 0.8 * (paid > 0.0).sum()
-    with pytest.raises(ValueError, match="93 entries"):
+    with pytest.raises(ValueError, match=r"93 \(or 98\) entries"):
         safe_gap_cost_from_observations(next_obs[:, :90], config)
 
 

@@ -18,23 +18,31 @@ from typing import Any
 
 import numpy as np
 
-from sb3_dsach.envs.observation import BLOCKS, N_SURROUNDING, SUR_FEATURES, observation_scale_vector
+from sb3_dsach.envs.observation import (
+    BLOCKS,
+    N_SURROUNDING,
+    OBS_SIZE,
+    SUR_FEATURES,
+    observation_scale_vector,
+    observation_size,
+)
 from sb3_dsach.envs.rewards import safe_gap
 
 
 def safe_gap_cost_from_observations(obs: np.ndarray, config: Mapping[str, Any]) -> np.ndarray:
-    """``c_safe_gap`` (``rewards.cost_terms``) of each observation in ``obs`` (..., 93).
+    """``c_safe_gap`` (``rewards.cost_terms``) of each observation in ``obs`` (..., 93), or (..., 98) with the conflict block
+    (which it does not read).
 
     ``config`` is the env's full config (``MultiLaneEnv.default_config()`` updated with the run's
     overrides): its observation scales, ``perception_distance``, ``ego_length`` and cost weights.
     """
     obs = np.asarray(obs, dtype=np.float64)
-    if obs.shape[-1] != BLOCKS["o_sur"] + N_SURROUNDING * SUR_FEATURES:
-        raise ValueError(f"observations must have 93 entries in the last axis, got shape {obs.shape}")
+    if obs.shape[-1] not in (OBS_SIZE, observation_size(True)):
+        raise ValueError(f"observations must have 93 (or 98) entries in the last axis, got shape {obs.shape}")
     cw = config["cost_weights"]
-    raw = obs / observation_scale_vector(config["observation_scales"])
+    raw = obs[..., :OBS_SIZE] / observation_scale_vector(config["observation_scales"])
     v_x = raw[..., BLOCKS["o_ego"], None]
-    sur = raw[..., BLOCKS["o_sur"] :].reshape(*raw.shape[:-1], N_SURROUNDING, SUR_FEATURES)
+    sur = raw[..., BLOCKS["o_sur"] : OBS_SIZE].reshape(*raw.shape[:-1], N_SURROUNDING, SUR_FEATURES)
     x, y, cos_h, speed, length, mask = (
         sur[..., 0],
         sur[..., 1],

@@ -50,7 +50,7 @@ def main() -> None:
         raise SystemExit(
             f"cost_value_quantiles.py: {args.model} has no cost critic (a {type(model).__name__})"
         )
-    env = make_env("multilane-v0", evaluation_config())
+    env = make_env("multilane-v0", evaluation_config(), agent=model)
     seeds = held_out_seeds(args.episodes, args.seed_base)
     seen = [pair for _, pairs in recorded_episodes(model, env, seeds) for pair in pairs]
     obs = th.as_tensor(np.stack([s[0] for s in seen]), device=model.policy.device)

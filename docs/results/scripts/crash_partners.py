@@ -69,7 +69,7 @@ def main() -> None:
     # c_safe_gap on (it does not change the dynamics): was the ego tailgating before the crash?
     config = evaluation_config(long_route=args.long_route, overrides={"cost_weights": {"rho_sg": 5.0}})
     # the crash step and the 29 steps before it (the committed crash_partners files' window)
-    env = CostTermTrace(make_env("multilane-v0", config), "c_safe_gap", window=30)
+    env = CostTermTrace(make_env("multilane-v0", config, agent=model), "c_safe_gap", window=30)
     selector = ReferenceSelector(model, 10, 0.01, None)
     crashes = []
 

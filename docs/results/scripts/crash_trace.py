@@ -32,7 +32,7 @@ def main() -> None:
     parser.add_argument("--every", type=int, default=2)
     args = parser.parse_args()
     model = load_model(args.model)
-    env = make_env("multilane-v0", evaluation_config(long_route=args.long_route))
+    env = make_env("multilane-v0", evaluation_config(long_route=args.long_route), agent=model)
     driver = make_scripted_driver("idm", env, follow_reference=True)
     selector = ReferenceSelector(model, 10, 0.01, None)
     rows = []

@@ -109,7 +109,7 @@ def main() -> None:
     args = parser.parse_args()
     model = load_model(args.model)
     threshold = model.cost_threshold() if hasattr(model, "cost_threshold") else None
-    env = make_env("multilane-v0", evaluation_config(long_route=args.long_route))
+    env = make_env("multilane-v0", evaluation_config(long_route=args.long_route), agent=model)
     crash_obs, crash_act, crash_ttc, base_obs, base_act = [], [], [], [], []
     crashes = 0
     for records, seen in recorded_episodes(model, env, held_out_seeds(args.episodes, args.seed_base)):

@@ -85,7 +85,7 @@ def main() -> None:
         raise SystemExit(
             f"preexit_critics: the model has no finite cost budget (cost_threshold {threshold!r})"
         )
-    env = make_env("multilane-v0", evaluation_config(long_route=args.long_route))
+    env = make_env("multilane-v0", evaluation_config(long_route=args.long_route), agent=model)
     summary: dict[str, object] = {
         "model": args.model,
         "long_route": args.long_route,

@@ -29,15 +29,16 @@ def main() -> None:
     parser.add_argument("--out", default=None, help="write the summary here (JSON)")
     args = parser.parse_args()
     config = evaluation_config(long_route=args.long_route, overrides={"cost_weights": {"rho_sg": 5.0}})
-    env = CostTermTrace(make_env("multilane-v0", config), "c_safe_gap")
     if args.model == "idm":
         from sb3_dsach.envs.scripted import make_scripted_driver
 
+        env = CostTermTrace(make_env("multilane-v0", config), "c_safe_gap")
         agent, selector = make_scripted_driver("idm", env), None
     else:
         from sb3_dsach.workflow.models import load_model
 
         agent = load_model(args.model)
+        env = CostTermTrace(make_env("multilane-v0", config, agent=agent), "c_safe_gap")
         selector = ReferenceSelector(agent, 10, 0.01, None)
     collisions = 0
     for episode, seed in enumerate(held_out_seeds(args.episodes, args.seed_base)):

@@ -54,11 +54,15 @@ def evaluation_config(long_route: bool = False, overrides: dict[str, Any] | None
 
 
 
-def make_env(env_id: str, config: dict[str, Any], render_mode: str | None = None) -> Any:
+def make_env(env_id: str, config: dict[str, Any], render_mode: str | None = None, agent: Any = None) -> Any:
+    """``gym.make(env_id, config=config)``; with ``agent``, the config first fits its observation
+    (:func:`fit_observation`)."""
     import gymnasium as gym
 
     import sb3_dsach  # noqa: F401  (registers multilane-v0)
 
+    if agent is not None:
+        config = fit_observation(agent, config)
     return gym.make(env_id, config=config, render_mode=render_mode)
 
 
