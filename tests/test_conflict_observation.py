@@ -139,3 +139,24 @@ def test_warm_start_widens_a_93_float_model_and_keeps_its_policy_and_values(tmp_
     wide.save(tmp_path / "wide.zip")  # narrowing is refused: the saved weights on the 5 entries would be lost
     with pytest.raises(ValueError, match=r"wide\.zip' was trained with observation_space Box\(.*\(98,\)"):
         warm_start(DSACH("MlpPolicy", gym.make("multilane-v0"), device="cpu", **small), tmp_path / "wide.zip")
+
+
+def test_train_init_model_into_a_conflict_observation_run(tmp_path, capsys):
+    from sb3_dsach import DSACH
+    from sb3_dsach.workflow.evaluation import evaluate_policy_scenarios
+    from sb3_dsach.workflow.training import main
+
+    common = ["--algo", "dsach", "--env", "multilane-v0", "--timesteps", "30", "--checkpoint-freq", "0",
+              "--no-tensorboard", "--verbose", "0", "--eval-freq", "0"]  # fmt: skip
+    small = ["n_envs:2", "learning_starts:10", "buffer_size:500", "batch_size:16", "policy_kwargs:dict(net_arch=[16])"]
+    assert main([*common, "--out", str(tmp_path / "plain"), "-params", *small]) == 0
+    capsys.readouterr()
+    args = [*common, "--out", str(tmp_path / "wide"), "--init-model", str(tmp_path / "plain" / "model.zip"),
+            "-params", *small, "env_kwargs:dict(config=dict(conflict_observation=True))"]  # fmt: skip
+    assert main(args) == 0  # --vec-env auto: DummyVecEnv (MultiLaneVecEnv refuses the option)
+    assert "the observation has 5 entries more than" in capsys.readouterr().out
+    model = DSACH.load(tmp_path / "wide" / "model.zip", device="cpu")
+    assert model.observation_space.shape == (98,)
+    # evaluation fits the env to the model without being told
+    result = evaluate_policy_scenarios(model, n_episodes=1, max_steps=5, progress=False)
+    assert result.metrics["episodes"] == 1
