@@ -70,6 +70,10 @@ MODELS = [
     _run_row(f"13: as 13 with braking labels 5 times, seed {seed}", D / f"dgb5_seed{seed}") for seed in (0, 1)
 ] + [
     _run_row(f"13: as 13 with demonstration_weight 50, seed {seed}", D / f"dgw50_seed{seed}") for seed in (0, 1)
+] + [
+    _run_row(f"14: the shipped dgw20 seed 0 + 0.3e6 with dgw20's settings (third DAgger round), seed {seed}", D / f"dgr3_seed{seed}") for seed in (0, 1)
+] + [
+    _run_row(f"14: as 14 with the conflict observation (98 floats, widened start), seed {seed}", D / f"dgc_seed{seed}") for seed in (0, 1)
 ]  # fmt: skip
 
 
