@@ -8,13 +8,15 @@ last ``--last`` steps, prints: step, ego x [m] and speed [m/s], the model's ``a[
 a_x) and the scripted driver's (asked in the model's state; it changes nothing), the driver's
 reason and desired acceleration, the step's cost, and every observed vehicle whose heading crosses
 the road (|sin| > 0.5 of the relative heading): its slot, x and y in the ego frame [m] and speed.
+A model that reads the conflict observation (98 floats) also gets its block: ``conf`` d_in, d_out
+[m], t_in, t_out [s] (``-`` when no conflict area is in reach).
 """
 
 import argparse
 
 import numpy as np
 
-from sb3_dsach.envs.observation import BLOCKS, N_SURROUNDING, SUR_FEATURES
+from sb3_dsach.envs.observation import BLOCKS, N_SURROUNDING, OBS_SIZE, SUR_FEATURES
 from sb3_dsach.envs.scripted import make_scripted_driver
 from sb3_dsach.workflow.evaluation.metrics import episode_outcome
 from sb3_dsach.workflow.evaluation.rollout import rollout_episode
@@ -47,17 +49,25 @@ def main() -> None:
 
     records = rollout_episode(env, agent, args.seed, episode=0, selector=selector)
     print(f"seed {args.seed}: {episode_outcome(records[-1])} after {len(records)} steps")
-    print("step  x[m]  u[m/s]  mu_a0  driver_a0  driver(reason, acc)  cost  crossing vehicles observed [slot x y v]")
+    head = "step  x[m]  u[m/s]  mu_a0  driver_a0  driver(reason, acc)  cost  crossing vehicles observed [slot x y v]"
+    print(head + ("  conf d_in d_out t_in t_out" if rows and rows[0][5].size > OBS_SIZE else ""))
     for t in range(max(len(rows) - args.last, 0), len(rows), args.every):
         x, u, mu0, d0, last, o = rows[t]
-        slots = o[BLOCKS["o_sur"] :].reshape(N_SURROUNDING, SUR_FEATURES)  # x, y, cos, sin, v, length, width, mask
+        slots = o[BLOCKS["o_sur"] : OBS_SIZE].reshape(N_SURROUNDING, SUR_FEATURES)  # x, y, cos, sin, v, length, width, mask
         seen = " ".join(
             f"[{k}] {s[0]:5.1f} {s[1]:5.1f} {s[4]:4.1f}" for k, s in enumerate(slots) if s[7] > 0.5 and abs(s[3]) > 0.5
         )
         print(
             f"{t:4d} {x:7.1f} {u:5.2f} {mu0:6.2f} {d0:6.2f}  {last['reason']:>7s} {last['acceleration']:5.2f}"
-            f"  {records[t]['cost']:6.2f}  {seen}"
+            f"  {records[t]['cost']:6.2f}  {seen}" + _conflict(o)
         )
+
+
+def _conflict(o: np.ndarray) -> str:
+    if o.size <= OBS_SIZE:
+        return ""
+    present, d_in, d_out, t_in, t_out = o[OBS_SIZE:]
+    return f"  conf {d_in:5.1f} {d_out:5.1f} {t_in:4.1f} {t_out:4.1f}" if present > 0.5 else "  conf -"
 
 
 if __name__ == "__main__":
