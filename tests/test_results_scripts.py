@@ -314,3 +314,25 @@ def test_first_routes_counts_the_first_n_routes(tmp_path):
         fr.first_routes(path, 5)
     with pytest.raises(SystemExit, match="usage: first_routes.py N"):
         fr.main(["zero", str(path)])
+
+
+def test_conflict_sensitivity_zero_change_for_a_widened_start_and_refuses_93_floats(tmp_path, monkeypatch, capsys):
+    from sb3_dsach.workflow.models import warm_start
+
+    cs = _load("conflict_sensitivity")
+    small = dict(policy_kwargs={"net_arch": [16, 16]}, buffer_size=100, seed=0)
+    DSACH("MlpPolicy", "multilane-v0", **small).save(tmp_path / "plain.zip")
+    monkeypatch.setattr("sys.argv", ["conflict_sensitivity.py", str(tmp_path / "plain.zip")])
+    with pytest.raises(SystemExit, match="plain.zip' reads 93 floats: no conflict block"):
+        cs.main()
+    wide = DSACH("MlpPolicy", gym.make("multilane-v0", config={"conflict_observation": True}), **small)
+    warm_start(wide, tmp_path / "plain.zip")  # zero weights on the block: the action cannot depend on it
+    wide.save(tmp_path / "wide.zip")
+    monkeypatch.setattr(
+        "sys.argv", ["conflict_sensitivity.py", str(tmp_path / "wide.zip"), "--episodes", "1", "--max-steps", "150"]
+    )
+    cs.main()
+    out = json.loads(capsys.readouterr().out)
+    assert 1 <= out["steps"] <= 150 and out["first_layer_column_norm"]["new"] == [0.0] * 5
+    assert out["mean_abs_change_a0"]["no_area"] == 0.0
+    assert out["mean_abs_change_a0"]["area_in_reach"] in (0.0, None)
