@@ -74,6 +74,8 @@ MODELS = [
     _run_row(f"14: the shipped dgw20 seed 0 + 0.3e6 with dgw20's settings (third DAgger round), seed {seed}", D / f"dgr3_seed{seed}") for seed in (0, 1)
 ] + [
     _run_row(f"14: as 14 with the conflict observation (98 floats, widened start), seed {seed}", D / f"dgc_seed{seed}") for seed in (0, 1)
+] + [
+    _run_row(f"14: as 14 with braking labels 5 times, seed {seed}", D / f"dgwb_seed{seed}") for seed in (0, 1)
 ]  # fmt: skip
 
 
