@@ -154,10 +154,10 @@ def warm_start(model: BaseAlgorithm, path: str | os.PathLike) -> int:
                 f"this run has {model.observation_space}"
             )
         old = int(data["observation_space"].shape[0])
-        own = model.get_parameters()  # the optimiser states stay this run's: the moments start from zero
-        own_policy = own["policy"]
-        own["policy"] = {k: widen_input_columns(v, own_policy.get(k), old, added) for k, v in params["policy"].items()}
-        params = own
+        fresh = model.get_parameters()  # the optimiser states stay this run's: the moments start from zero
+        fresh_policy = fresh["policy"]
+        fresh["policy"] = {k: widen_input_columns(v, fresh_policy.get(k), old, added) for k, v in params["policy"].items()}
+        params = fresh
     try:
         model.set_parameters(params, exact_match=True, device=model.device)
     except (RuntimeError, ValueError) as error:

@@ -81,11 +81,11 @@ def fit_observation(agent: Any, config: dict[str, Any]) -> dict[str, Any]:
     out = dict(config)
     if "conflict_observation" not in out and wanted == observation_size(True):
         out["conflict_observation"] = True
-    have = observation_size(bool(out.get("conflict_observation", False)))
+    conflict = bool(out.get("conflict_observation", False))
+    have = observation_size(conflict)
     if have != wanted:
         raise ValueError(
-            f"the model reads {wanted}-float observations; env config conflict_observation="
-            f"{bool(out.get('conflict_observation', False))} gives {have}"
+            f"the model reads {wanted}-float observations; env config conflict_observation={conflict} gives {have}"
         )
     return out
 
