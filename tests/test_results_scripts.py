@@ -336,3 +336,31 @@ def test_conflict_sensitivity_zero_change_for_a_widened_start_and_refuses_93_flo
     assert 1 <= out["steps"] <= 150 and out["first_layer_column_norm"]["new"] == [0.0] * 5
     assert out["mean_abs_change_a0"]["no_area"] == 0.0
     assert out["mean_abs_change_a0"]["area_in_reach"] in (0.0, None)
+
+
+def test_label_generalization_labels_the_models_states_and_fits_them(model, tmp_path, monkeypatch, capsys):
+    lg = _load("label_generalization")
+    data = lg.label_states(model, episodes=5, seed_base=30_000_000, max_steps=20)
+    n = len(data["obs"])
+    assert data["obs"].shape == (n, 93) and data["action"].shape == (n, 2) and n <= 100
+    assert np.all(np.abs(data["action"]) <= 1.0) and set(np.unique(data["episode"])) <= set(range(5))
+    trains, test = lg.split(data)
+    assert np.all(test["episode"] % 5 == 0) and np.all(trains["all"]["episode"] % 5 != 0)
+    assert set(np.unique(trains["quarter"]["episode"])) == {1}  # a quarter of episodes 1-4
+    # the test set as the train set: cloning must lower its error (a learnable target)
+    rows = lg.fit(model.policy.actor, test, test, steps=300)
+    assert [r["step"] for r in rows] == [0, 300]
+    assert rows[-1]["test"]["a0"] < 0.5 * rows[0]["test"]["a0"]
+    after = lg.test_errors(model.policy.actor, th.as_tensor(test["obs"]), th.as_tensor(test["action"]), test["braking"])
+    assert after == rows[0]["test"]  # the fit trained a copy: the model's own actor is unchanged
+    model.save(tmp_path / "m.zip")
+    monkeypatch.setattr("sys.argv", ["label_generalization.py", str(tmp_path / "m.zip"), "--episodes", "4"])
+    with pytest.raises(SystemExit, match="--episodes must be >= 5"):
+        lg.main()
+    np.savez(tmp_path / "labels.npz", **data)
+    argv = [str(tmp_path / "m.zip"), "--fit-steps", "2", "--labels", str(tmp_path / "labels.npz"), "--out", str(tmp_path / "o.json")]
+    monkeypatch.setattr("sys.argv", ["label_generalization.py", *argv])
+    lg.main()
+    lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+    assert lines[0]["pairs"] == n and lines[0]["labelled_in_s"] >= 0
+    assert json.load(open(tmp_path / "o.json"))["fits"]["all"]["train_pairs"] == len(trains["all"]["obs"])
