@@ -53,6 +53,25 @@ def test_pretrained_loads_as_dsach_with_targets_rebuilt(pretrained):
     assert pretrained.replay_buffer is None or pretrained.replay_buffer.buffer_size == 1
 
 
+def test_the_env_the_card_names_is_the_one_the_agent_reads(pretrained, tmp_path, monkeypatch):
+    import gymnasium as gym
+
+    import sb3_dsach.pretrained as pre
+    from sb3_dsach.pretrained import pretrained_env_config
+
+    env = gym.make("multilane-v0", config=pretrained_env_config())
+    obs, _ = env.reset(seed=10_000_000)
+    assert env.observation_space.shape == pretrained.observation_space.shape == obs.shape
+    pretrained.predict(obs, deterministic=True)
+    card = tmp_path / CARD_FILE
+    monkeypatch.setattr(pre, "PRETRAINED_DIR", tmp_path)
+    card.write_text(json.dumps({"env": "multilane-v0"}))
+    assert pretrained_env_config() == {}  # an older card: the default env
+    card.write_text(json.dumps({"env_kwargs": {"config": [1]}}))
+    with pytest.raises(ValueError, match=r"env_kwargs\['config'\] must be a dict, got \[1\]"):
+        pretrained_env_config()
+
+
 def test_pretrained_drives_a_held_out_scenario(pretrained):
     from sb3_dsach.workflow.evaluation import evaluate_policy_scenarios
 

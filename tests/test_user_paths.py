@@ -27,7 +27,7 @@ def test_sb3_load_of_the_shipped_file_rebuilds_its_targets_and_acts_like_load_pr
         for p, q in zip(online.parameters(), target.parameters()):
             assert th.equal(p, q)
     reference = load_pretrained(device="cpu")
-    obs = np.random.default_rng(3).standard_normal((8, 93)).astype(np.float32)
+    obs = np.random.default_rng(3).standard_normal((8, *model.observation_space.shape)).astype(np.float32)
     np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], reference.predict(obs, deterministic=True)[0])
 
 

@@ -25,7 +25,7 @@ import torch
 
 from sb3_dsach.dsac.policies import TARGET_NETWORKS
 
-__all__ = ["CARD_FILE", "MODEL_FILE", "PRETRAINED_DIR", "TARGET_PREFIXES", "rewrite_policy_state", "load_pretrained", "pretrained_card", "pretrained_path"]
+__all__ = ["CARD_FILE", "MODEL_FILE", "PRETRAINED_DIR", "TARGET_PREFIXES", "rewrite_policy_state", "load_pretrained", "pretrained_card", "pretrained_env_config", "pretrained_path"]
 
 #: the shipped model and its card, next to this file
 MODEL_FILE = "dsach_multilane.zip"
@@ -53,6 +53,18 @@ def pretrained_card() -> dict[str, Any]:
     if not path.is_file():
         raise FileNotFoundError(f"the pretrained model card {path} is missing")
     return json.loads(path.read_text())
+
+
+def pretrained_env_config() -> dict[str, Any]:
+    """The env config the shipped agent reads: ``gym.make("multilane-v0", config=pretrained_env_config())``.
+
+    The card's ``env_kwargs["config"]`` (the agent shipped since 2026-12-21 reads the 98-float
+    observation, ``conflict_observation=True``); ``{}`` (the defaults) for a card without it.
+    """
+    config = pretrained_card().get("env_kwargs", {}).get("config", {})
+    if not isinstance(config, dict):
+        raise ValueError(f"the card's env_kwargs['config'] must be a dict, got {config!r}")
+    return dict(config)
 
 
 def sha256_of(path: str | Path) -> str:

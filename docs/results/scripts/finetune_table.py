@@ -76,6 +76,10 @@ MODELS = [
     _run_row(f"14: as 14 with the conflict observation (98 floats, widened start), seed {seed}", D / f"dgc_seed{seed}") for seed in (0, 1)
 ] + [
     _run_row(f"14: as 14 with braking labels 5 times, seed {seed}", D / f"dgwb_seed{seed}") for seed in (0, 1)
+] + [
+    _run_row(f"15: the conflict-observation model of 14 + 0.3e6 with its settings (fourth round), seed {seed}", D / f"dgc2_seed{seed}") for seed in (0, 1)
+] + [
+    _run_row(f"15: as 14's third round with 0.5e6 env steps (labels accumulate), seed {seed}", D / f"dgL_seed{seed}") for seed in (0, 1)
 ]  # fmt: skip
 
 
