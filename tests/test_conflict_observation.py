@@ -157,6 +157,16 @@ def test_train_init_model_into_a_conflict_observation_run(tmp_path, capsys):
     assert "the observation has 5 entries more than" in capsys.readouterr().out
     model = DSACH.load(tmp_path / "wide" / "model.zip", device="cpu")
     assert model.observation_space.shape == (98,)
+    # from a 98-float model with no word on the observation: the run reads 98 floats too
+    args = [*common, "--out", str(tmp_path / "on"), "--init-model", str(tmp_path / "wide" / "model.zip"), "-params", *small]
+    assert main(args) == 0
+    assert "reads the conflict observation (98 floats): env config conflict_observation=True" in capsys.readouterr().out
+    assert DSACH.load(tmp_path / "on" / "model.zip", device="cpu").observation_space.shape == (98,)
+    # a config that says False is the user's word: narrowing is refused in one line
+    args[-1:] = [small[-1], "env_kwargs:dict(config=dict(conflict_observation=False))"]
+    args[args.index(str(tmp_path / "on"))] = str(tmp_path / "off")
+    with pytest.raises(ValueError, match=r"was trained with observation_space Box\(.*\(98,\)"):
+        main(args)
     # evaluation fits the env to the model without being told
     result = evaluate_policy_scenarios(model, n_episodes=1, max_steps=5, progress=False)
     assert result.metrics["episodes"] == 1

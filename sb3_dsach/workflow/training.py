@@ -342,6 +342,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def fit_init_observation(setup: TrainingSetup, env_id: str, init_model: str | os.PathLike | None) -> bool:
+    """Turn ``conflict_observation`` on for a multilane-v0 run started from a saved model that reads
+    it (98 floats) when the run's env config does not say, as ``evaluate`` does
+    (:func:`sb3_dsach.workflow.evaluation.scenarios.fit_observation`); True when it was turned on.
+    A config that says otherwise is left alone (``warm_start`` then refuses to narrow the model)."""
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    from sb3_dsach.envs.observation import observation_size
+    from sb3_dsach.envs.vec_env import MULTILANE_IDS
+
+    config = setup.env_kwargs.get("config", {})
+    if init_model is None or env_id not in MULTILANE_IDS or not isinstance(config, dict):
+        return False
+    if "conflict_observation" in config:
+        return False
+    data, _, _ = load_from_zip_file(init_model, device="cpu")
+    space = (data or {}).get("observation_space")
+    if getattr(space, "shape", None) != (observation_size(True),):
+        return False
+    setup.env_kwargs["config"] = {**config, "conflict_observation": True}
+    return True
+
+
 def resolve_vec_env(vec_env: str, env_id: str, setup: TrainingSetup) -> str:
     """``--vec-env auto`` -> ``batched`` for multilane-v0 with several scenes, no wrapper and no
     conflict observation (which only the single-scene env computes), else ``dummy``."""
@@ -526,6 +549,8 @@ def train(
         n_actions = int(np.prod(probe.action_space.shape))
         probe.close()
     setup = prepare_hyperparams(hyperparams, n_actions)
+    if fit_init_observation(setup, args.env, init_model):
+        print(f"[train] {init_model} reads the conflict observation (98 floats): env config conflict_observation=True")
     if demonstrations:
         _check_demonstrations(args, setup, "--demonstrations")
     weight = setup.algo_kwargs.get("demonstration_weight", 0.0)
