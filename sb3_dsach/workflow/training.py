@@ -357,7 +357,10 @@ def fit_init_observation(setup: TrainingSetup, env_id: str, init_model: str | os
         return False
     if "conflict_observation" in config:
         return False
-    data, _, _ = load_from_zip_file(init_model, device="cpu")
+    try:
+        data, _, _ = load_from_zip_file(init_model, device="cpu")
+    except Exception:  # not a readable model: warm_start names the file in its one-line error
+        return False
     space = (data or {}).get("observation_space")
     if getattr(space, "shape", None) != (observation_size(True),):
         return False
