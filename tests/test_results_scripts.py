@@ -344,6 +344,16 @@ def test_label_generalization_labels_the_models_states_and_fits_them(model, tmp_
     n = len(data["obs"])
     assert data["obs"].shape == (n, 93) and data["action"].shape == (n, 2) and n <= 100
     assert np.all(np.abs(data["action"]) <= 1.0) and set(np.unique(data["episode"])) <= set(range(5))
+    # the driver's a0 is the increment to its desired acceleration: gain 1 of relabel's formula
+    a0 = np.clip((data["desired"] - data["a_x"]) / lg.DELTA_AX_MAX, -1.0, 1.0)
+    np.testing.assert_allclose(a0, data["action"][:, 0], atol=1e-5)
+    soft = lg.relabel(data, 4.0)
+    inside, s0 = np.abs(a0) < 1.0, soft["action"][:, 0]
+    np.testing.assert_allclose(s0[inside], a0[inside] / 4.0, atol=1e-5)  # a quarter of the driver's step
+    assert np.all(np.abs(s0[~inside]) >= 0.25 - 1e-6) and np.all(np.sign(s0[~inside]) == np.sign(a0[~inside]))
+    np.testing.assert_array_equal(soft["action"][:, 1], data["action"][:, 1])
+    with pytest.raises(ValueError, match="gain must be a finite number >= 1, got 0.5"):
+        lg.relabel(data, 0.5)
     trains, test = lg.split(data)
     assert np.all(test["episode"] % 5 == 0) and np.all(trains["all"]["episode"] % 5 != 0)
     assert set(np.unique(trains["quarter"]["episode"])) == {1}  # a quarter of episodes 1-4
@@ -362,5 +372,10 @@ def test_label_generalization_labels_the_models_states_and_fits_them(model, tmp_
     monkeypatch.setattr("sys.argv", ["label_generalization.py", *argv])
     lg.main()
     lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
-    assert lines[0]["pairs"] == n and lines[0]["labelled_in_s"] >= 0
+    assert lines[0]["pairs"] == n and lines[0]["labelled_in_s"] >= 0 and lines[0]["gain"] == 1.0
+    assert all(r["test"]["r2_a0"] is None or r["test"]["r2_a0"] <= 1.0 for r in lines[1:])
+    np.savez(tmp_path / "old.npz", **{k: data[k] for k in ("obs", "action", "braking", "episode")})
+    monkeypatch.setattr("sys.argv", ["label_generalization.py", str(tmp_path / "m.zip"), "--gain", "4", "--labels", str(tmp_path / "old.npz")])
+    with pytest.raises(SystemExit, match="--gain 4.0 needs labels with the desired acceleration"):
+        lg.main()
     assert json.load(open(tmp_path / "o.json"))["fits"]["all"]["train_pairs"] == len(trains["all"]["obs"])

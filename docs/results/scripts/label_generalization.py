@@ -12,6 +12,11 @@ behaviour cloning (Adam 3e-4, batch 256) is fitted to the first quarter and to a
 episodes, and the test episodes' squared error per action dimension (a0 on the driver's braking
 labels too, deceleration >= 0.5 m/s^2) is printed as one JSON line per checkpoint. A label that
 is a learnable function of the observation has its test error fall as the fit and the data grow.
+
+``--gain G`` (default 1: the driver's own action) labels a0 with the increment that closes 1/G
+of the gap between the ego's acceleration and the driver's desired one in a step,
+``clip((a_des - a_x) / (G * DELTA_AX_MAX), -1, 1)``: a smoother target for the same driver. Each
+row also gives ``r2_a0``, 1 - (test error / test label variance), so that gains compare.
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ from __future__ import annotations
 import argparse
 import copy
 import json
+import math
 import os
 import time
 from typing import Any
@@ -26,6 +32,7 @@ from typing import Any
 import numpy as np
 import torch as th
 
+from sb3_dsach.envs.dynamics import DELTA_AX_MAX
 from sb3_dsach.envs.scripted import make_scripted_driver
 from sb3_dsach.workflow.evaluation.scenarios import evaluation_config, held_out_seeds, make_env
 from sb3_dsach.workflow.models import load_model
@@ -36,10 +43,11 @@ CHECKPOINTS = (0, 1000, 3000, 10000, 30000)
 
 def label_states(model: Any, episodes: int, seed_base: int, max_steps: int = 400) -> dict[str, np.ndarray]:
     """The model's states on ``episodes`` scenarios with the driver's (scaled) action in each:
-    ``obs``, ``action``, ``braking`` (the driver decelerates >= BRAKING) and ``episode``."""
+    ``obs``, ``action``, ``braking`` (the driver decelerates >= BRAKING), ``episode``, and the
+    driver's desired acceleration ``desired`` and the ego's ``a_x`` [m/s^2] (for :func:`relabel`)."""
     env = make_env("multilane-v0", evaluation_config(), agent=model)
     driver = make_scripted_driver("idm", env, follow_reference=True)
-    out: dict[str, list] = {"obs": [], "action": [], "braking": [], "episode": []}
+    out: dict[str, list] = {"obs": [], "action": [], "braking": [], "episode": [], "desired": [], "a_x": []}
     for k, seed in enumerate(held_out_seeds(episodes, seed_base)):
         obs, _ = env.reset(seed=seed)
         for _ in range(max_steps):
@@ -48,6 +56,8 @@ def label_states(model: Any, episodes: int, seed_base: int, max_steps: int = 400
             out["action"].append(model.policy.scale_action(np.asarray(label, dtype=np.float32)))
             out["braking"].append(driver.last["acceleration"] <= -BRAKING)
             out["episode"].append(k)
+            out["desired"].append(float(driver.last["acceleration"]))
+            out["a_x"].append(float(env.unwrapped.a_x))
             action, _ = model.predict(obs, deterministic=True)
             obs, _, terminated, truncated, _ = env.step(action)
             if terminated or truncated:
@@ -57,15 +67,31 @@ def label_states(model: Any, episodes: int, seed_base: int, max_steps: int = 400
         "action": np.asarray(out["action"], dtype=np.float32),
         "braking": np.asarray(out["braking"], dtype=bool),
         "episode": np.asarray(out["episode"], dtype=np.int64),
+        "desired": np.asarray(out["desired"], dtype=np.float32),
+        "a_x": np.asarray(out["a_x"], dtype=np.float32),
     }
+
+
+def relabel(data: dict[str, np.ndarray], gain: float) -> dict[str, np.ndarray]:
+    """``data`` with a0 = clip((desired - a_x) / (gain * DELTA_AX_MAX), -1, 1); gain 1 keeps the
+    driver's own action (it is that increment)."""
+    if not (math.isfinite(gain) and gain >= 1.0):
+        raise ValueError(f"gain must be a finite number >= 1, got {gain!r}")
+    if gain == 1.0:
+        return data
+    action = data["action"].copy()
+    action[:, 0] = np.clip((data["desired"] - data["a_x"]) / (gain * DELTA_AX_MAX), -1.0, 1.0)
+    return {**data, "action": action}
 
 
 def test_errors(actor: Any, obs: th.Tensor, action: th.Tensor, braking: np.ndarray) -> dict[str, float | None]:
     """Mean squared error of the actor's mean action per dimension (a0 also on braking labels)."""
     with th.no_grad():
         err = (actor(obs, deterministic=True) - action).pow(2).cpu().numpy()
+    var = float(action[:, 0].var())
     return {
         "a0": round(float(err[:, 0].mean()), 4),
+        "r2_a0": round(1.0 - float(err[:, 0].mean()) / var, 4) if var > 0 else None,
         "a1": round(float(err[:, 1].mean()), 4),
         "a0_braking": round(float(err[braking, 0].mean()), 4) if braking.any() else None,
     }
@@ -114,6 +140,7 @@ def main() -> None:
     parser.add_argument("--fit-steps", type=int, default=10000)
     parser.add_argument("--labels", help=".npz with the labelled states: read if it exists, else written")
     parser.add_argument("--out", help="also write the JSON lines' content to this file")
+    parser.add_argument("--gain", type=float, default=1.0, help="a0 labels close 1/GAIN of the acceleration gap per step")
     args = parser.parse_args()
     if args.episodes < 5:
         raise SystemExit(f"--episodes must be >= 5 (every fifth episode is a test one), got {args.episodes}")
@@ -122,13 +149,19 @@ def main() -> None:
     t0 = time.time()
     if args.labels and os.path.exists(args.labels):
         with np.load(args.labels) as f:
-            data = {k: f[k] for k in ("obs", "action", "braking", "episode")}
+            data = {k: f[k] for k in f.files}
     else:
         data = label_states(model, args.episodes, args.seed_base, args.max_steps)
         if args.labels:
             np.savez_compressed(args.labels, **data)
     if data["obs"].shape[1] != model.observation_space.shape[0]:
         raise SystemExit(f"the labels hold {data['obs'].shape[1]}-float states, the model reads {model.observation_space.shape[0]}")
+    if args.gain != 1.0 and "desired" not in data:
+        raise SystemExit(f"--gain {args.gain} needs labels with the desired acceleration: {args.labels} has none")
+    try:
+        data = relabel(data, args.gain)
+    except ValueError as exc:
+        raise SystemExit(f"--gain: {exc}") from None
     trains, test = split(data)
     head = {
         "model": args.model,
@@ -136,6 +169,7 @@ def main() -> None:
         "episodes": int(len(np.unique(data["episode"]))),
         "test_pairs": int(len(test["obs"])),
         "braking_share": round(float(data["braking"].mean()), 4),
+        "gain": args.gain,
         "labelled_in_s": round(time.time() - t0),
     }
     print(json.dumps(head), flush=True)
