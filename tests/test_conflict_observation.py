@@ -157,6 +157,10 @@ def test_train_init_model_into_a_conflict_observation_run(tmp_path, capsys):
     assert "the observation has 5 entries more than" in capsys.readouterr().out
     model = DSACH.load(tmp_path / "wide" / "model.zip", device="cpu")
     assert model.observation_space.shape == (98,)
+    from sb3_dsach.workflow.models import saved_observation_size  # read from the zip's JSON alone
+
+    assert saved_observation_size(tmp_path / "wide" / "model.zip") == 98
+    assert saved_observation_size(tmp_path / "plain" / "model.zip") == 93
     # from a 98-float model with no word on the observation: the run reads 98 floats too
     args = [*common, "--out", str(tmp_path / "on"), "--init-model", str(tmp_path / "wide" / "model.zip"), "-params", *small]
     assert main(args) == 0

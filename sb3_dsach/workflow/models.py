@@ -66,6 +66,13 @@ def _saved_data(path: str | os.PathLike) -> dict[str, Any]:
         raise ValueError(f"{os.fspath(path)!r} is not a readable SB3 model zip ({exc})") from exc
 
 
+def saved_observation_size(path: str | os.PathLike) -> int | None:
+    """Length of a saved model's flat observation, from the zip's JSON data only (no tensors
+    loaded); None when it does not say. Unreadable files raise :func:`_saved_data`'s error."""
+    shape = _saved_data(path).get("observation_space", {}).get("_shape")
+    return int(shape[0]) if isinstance(shape, list) and len(shape) == 1 else None
+
+
 def detect_algo(path: str | os.PathLike) -> str:
     """The algorithm of a saved SB3 zip, from the constructor parameters only it stores.
 

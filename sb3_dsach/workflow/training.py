@@ -344,27 +344,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 def fit_init_observation(setup: TrainingSetup, env_id: str, init_model: str | os.PathLike | None) -> bool:
     """Turn ``conflict_observation`` on for a multilane-v0 run started from a saved model that reads
-    it (98 floats) when the run's env config does not say, as ``evaluate`` does
-    (:func:`sb3_dsach.workflow.evaluation.scenarios.fit_observation`); True when it was turned on.
-    A config that says otherwise is left alone (``warm_start`` then refuses to narrow the model)."""
-    from stable_baselines3.common.save_util import load_from_zip_file
-
-    from sb3_dsach.envs.observation import observation_size
+    it (98 floats) when the run's env config does not say, by the rule ``evaluate`` uses
+    (:func:`sb3_dsach.workflow.evaluation.scenarios.observation_config`); True when it was turned on.
+    A config that says otherwise is left alone (``warm_start`` then refuses to narrow the model),
+    and so is an unreadable file (``warm_start`` names it in its one-line error)."""
     from sb3_dsach.envs.vec_env import MULTILANE_IDS
+    from sb3_dsach.workflow.evaluation.scenarios import observation_config
+    from sb3_dsach.workflow.models import saved_observation_size
 
     config = setup.env_kwargs.get("config", {})
     if init_model is None or env_id not in MULTILANE_IDS or not isinstance(config, dict):
         return False
-    if "conflict_observation" in config:
-        return False
     try:
-        data, _, _ = load_from_zip_file(init_model, device="cpu")
-    except Exception:  # not a readable model: warm_start names the file in its one-line error
+        fitted = observation_config(config, saved_observation_size(init_model))
+    except ValueError:
         return False
-    space = (data or {}).get("observation_space")
-    if getattr(space, "shape", None) != (observation_size(True),):
+    if fitted == config:
         return False
-    setup.env_kwargs["config"] = {**config, "conflict_observation": True}
+    setup.env_kwargs["config"] = fitted
     return True
 
 

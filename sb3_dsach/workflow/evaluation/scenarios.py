@@ -66,6 +66,18 @@ def make_env(env_id: str, config: dict[str, Any], render_mode: str | None = None
     return gym.make(env_id, config=config, render_mode=render_mode)
 
 
+def observation_config(config: dict[str, Any], n_obs: int | None) -> dict[str, Any]:
+    """``config`` (a copy) with ``conflict_observation`` on when a model reading ``n_obs`` floats
+    (None: not known) needs it (98) and the config does not say; the rule :func:`fit_observation` and
+    ``train --init-model`` share."""
+    from sb3_dsach.envs.observation import observation_size
+
+    out = dict(config)
+    if "conflict_observation" not in out and n_obs == observation_size(True):
+        out["conflict_observation"] = True
+    return out
+
+
 def fit_observation(agent: Any, config: dict[str, Any]) -> dict[str, Any]:
     """``config`` with ``conflict_observation`` on when ``agent`` (an SB3 model) reads the 98-float
     observation and the config does not say; a one-line ``ValueError`` when the config's
@@ -78,9 +90,7 @@ def fit_observation(agent: Any, config: dict[str, Any]) -> dict[str, Any]:
     if not shape or len(shape) != 1:
         return config
     wanted = int(shape[0])
-    out = dict(config)
-    if "conflict_observation" not in out and wanted == observation_size(True):
-        out["conflict_observation"] = True
+    out = observation_config(config, wanted)
     conflict = bool(out.get("conflict_observation", False))
     have = observation_size(conflict)
     if have != wanted:
