@@ -174,3 +174,14 @@ def test_train_init_model_into_a_conflict_observation_run(tmp_path, capsys):
     # evaluation fits the env to the model without being told
     result = evaluate_policy_scenarios(model, n_episodes=1, max_steps=5, progress=False)
     assert result.metrics["episodes"] == 1
+
+
+def test_train_init_model_that_is_not_a_model_zip_is_one_clear_error(tmp_path):
+    from sb3_dsach.workflow.training import main
+
+    bad = tmp_path / "notes.zip"
+    bad.write_text("not a zip")
+    args = ["--algo", "dsach", "--env", "multilane-v0", "--timesteps", "30", "--out", str(tmp_path / "run"),
+            "--init-model", str(bad), "--no-tensorboard", "--verbose", "0"]  # fmt: skip
+    with pytest.raises(ValueError, match=r"notes\.zip' is not a readable SB3 model zip"):
+        main(args)
