@@ -379,3 +379,30 @@ def test_label_generalization_labels_the_models_states_and_fits_them(model, tmp_
     with pytest.raises(SystemExit, match="--gain 4.0 needs labels with the desired acceleration"):
         lg.main()
     assert json.load(open(tmp_path / "o.json"))["fits"]["all"]["train_pairs"] == len(trains["all"]["obs"])
+
+
+def test_route_crashes_counts_routes_and_sets_aside_the_common_ones(tmp_path, capsys):
+    rc = _load("route_crashes")
+
+    def metrics(outcomes):
+        rows = [{"seed": 100 + i, "outcome": o, "distance_m": 1000.0 if o == "collision" else 12000.0} for i, o in enumerate(outcomes)]
+        return {"per_episode": rows}
+
+    a = metrics(["collision", "arrival", "collision"])
+    b = metrics(["collision", "arrival", "arrival"])
+    counts = rc.route_counts({"a": a, "b": b})
+    assert counts == {100: 2, 102: 1}
+    assert rc.without(a, {100}) == (1, pytest.approx(13.0))
+    paths = []
+    for name, m in (("a", a), ("b", b)):
+        paths.append(tmp_path / f"{name}.json")
+        paths[-1].write_text(json.dumps(m))
+    rc.main([str(p) for p in paths])
+    out = capsys.readouterr().out
+    assert "set aside (a collision in >= 100% of them): [100]" in out
+    assert "a.json: 2 in 14 km; without those routes 1 in 13 km" in out
+    c = metrics(["arrival", "arrival"])
+    with pytest.raises(SystemExit, match="seeds differ"):
+        rc.route_counts({"a": a, "c": c})
+    with pytest.raises(SystemExit, match="--min-share must be in"):
+        rc.main(["--min-share", "0", str(paths[0])])
