@@ -80,6 +80,8 @@ MODELS = [
     _run_row(f"15: the conflict-observation model of 14 + 0.3e6 with its settings (fourth round), seed {seed}", D / f"dgc2_seed{seed}") for seed in (0, 1)
 ] + [
     _run_row(f"15: as 14's third round with 0.5e6 env steps (labels accumulate), seed {seed}", D / f"dgL_seed{seed}") for seed in (0, 1)
+] + [
+    _run_row(f"16: the shipped dgc2 seed 0 + 0.3e6 with its settings on fresh seeds (fifth round), seed {seed}", D / f"dgc3_seed{seed}") for seed in (2, 3, 4, 5)
 ]  # fmt: skip
 
 
