@@ -15,6 +15,8 @@ import json
 from collections import Counter
 from pathlib import Path
 
+from shield_table import collisions_and_km
+
 
 def crashed_routes(metrics: dict) -> list[int]:
     """The seeds of the routes that end in a collision."""
@@ -33,8 +35,7 @@ def route_counts(runs: dict[str, dict]) -> Counter:
 
 def without(metrics: dict, routes: set[int]) -> tuple[int, float]:
     """Collisions and km of an evaluation with ``routes`` left out."""
-    rows = [e for e in metrics["per_episode"] if int(e["seed"]) not in routes]
-    return sum(e["outcome"] == "collision" for e in rows), sum(e["distance_m"] for e in rows) / 1000.0
+    return collisions_and_km([e for e in metrics["per_episode"] if int(e["seed"]) not in routes])
 
 
 def main(argv: list[str] | None = None) -> None:
