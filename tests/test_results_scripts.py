@@ -406,3 +406,38 @@ def test_route_crashes_counts_routes_and_sets_aside_the_common_ones(tmp_path, ca
         rc.route_counts({"a": a, "c": c})
     with pytest.raises(SystemExit, match="--min-share must be in"):
         rc.main(["--min-share", "0", str(paths[0])])
+
+
+def test_driver_observability_reproduces_the_driver_behind_a_leader_from_the_observation(tmp_path, monkeypatch, capsys):
+    from sb3_dsach.envs.scripted import IDMDriver, make_scripted_driver
+
+    do = _load("driver_observability")
+    env = gym.make("multilane-v0", config={"junctions": 0, "conflict_observation": True}).unwrapped
+    env.reset(seed=0)
+    driver = make_scripted_driver("idm", env, follow_reference=True)
+    lane1 = -1.5 * env.config["lane_width"]
+    obs, desired = [], []
+    for gap, speed in ((12.0, 6.0), (25.0, 9.0), (60.0, 10.0), (200.0, 10.0)):  # the last: free road
+        o, _ = env.place_scene(ego={"x": 100.0, "y": lane1, "u": 10.0}, vehicles=[{"x": 100.0 + gap, "lane": 1, "speed": speed}], v_ref=10.0)
+        driver.reset()
+        driver()
+        obs.append(o)
+        desired.append(float(driver.last["acceleration"]))
+    f = do.observed(np.asarray(obs))
+    assert f["u"] == pytest.approx(10.0, abs=1e-4) and f["v_ref"] == pytest.approx(10.0, abs=1e-3)
+    rules = do.rules_from_observation(f, IDMDriver(None, follow_reference=True), env.config["ego_length"], env.config["lane_width"])
+    for name in ("follow", "crossing", "yield"):  # no crossing vehicle, no junction: the same rule
+        np.testing.assert_allclose(rules[name], desired, atol=1e-3)
+    assert desired[0] <= -1.4 and desired[-1] == pytest.approx(0.0, abs=1e-6)  # brakes hard; cruises at v_ref
+    res = do.breakdown(np.asarray(desired), rules, f, 0.5, env.config["lane_width"])
+    assert res["follow"]["braking_reproduced"] == 1.0 and res["not_reproduced"]["share_of_braking"] == 0.0
+    with pytest.raises(ValueError, match="no state where the driver brakes by 5.0 m/s"):
+        do.breakdown(np.asarray(desired), rules, f, 5.0, env.config["lane_width"])
+    np.savez(tmp_path / "l.npz", obs=np.asarray(obs), desired=np.asarray(desired))
+    monkeypatch.setattr("sys.argv", ["driver_observability.py", str(tmp_path / "l.npz"), "--out", str(tmp_path / "o.json")])
+    do.main()
+    assert json.loads(capsys.readouterr().out)["states"] == 4 == json.load(open(tmp_path / "o.json"))["states"]
+    np.savez(tmp_path / "old.npz", obs=np.asarray(obs))
+    monkeypatch.setattr("sys.argv", ["driver_observability.py", str(tmp_path / "old.npz")])
+    with pytest.raises(SystemExit, match="has no 'desired'"):
+        do.main()
