@@ -20,7 +20,9 @@ brakes (desired <= -``--brake`` m/s^2) the rules from the observation brake too:
 
 The states where none of them brakes are split by what is in the observation there: a junction
 in the conflict block, and a reference lane other than the ego's lane (the driver then holds the
-reference lane once it is clear and brakes for that lane's leader). Prints one JSON object.
+reference lane once it is clear and brakes for that lane's leader; ``reference_band_reproduces``:
+the share of those the same rules reproduce with the reference lane's band in place of the
+ego's). Prints one JSON object.
 """
 
 from __future__ import annotations
@@ -131,7 +133,14 @@ def rules_from_observation(f: dict, driver: IDMDriver, ego_length: float, lane_w
     return out
 
 
-def breakdown(desired: np.ndarray, rules: dict[str, np.ndarray], f: dict, brake: float, lane_width: float) -> dict:
+def breakdown(
+    desired: np.ndarray,
+    rules: dict[str, np.ndarray],
+    f: dict,
+    brake: float,
+    lane_width: float,
+    reference_rules: dict[str, np.ndarray] | None = None,
+) -> dict:
     """Shares of the driver's braking states (desired <= -brake) each rule set reproduces, the
     false brakes, and what the observation shows where none reproduces it."""
     brakes = desired <= -brake
@@ -155,6 +164,10 @@ def breakdown(desired: np.ndarray, rules: dict[str, np.ndarray], f: dict, brake:
         "reference_lane_elsewhere": round(float((missed & other_ref).sum() / n), 3),
         "neither": round(float((missed & ~junction & ~other_ref).sum() / n), 3),
     }
+    if reference_rules is not None:
+        sel = missed & other_ref
+        share = float((reference_rules["yield"][sel] <= -brake).mean()) if sel.any() else 0.0
+        res["not_reproduced"]["reference_band_reproduces"] = round(share, 3)
     return res
 
 
@@ -173,9 +186,11 @@ def main() -> None:
     f = observed(obs)
     cfg = DEFAULT_CONFIG
     driver = IDMDriver(None, follow_reference=True)
-    rules = rules_from_observation(f, driver, float(cfg["ego_length"]), float(cfg["lane_width"]))
+    length, width = float(cfg["ego_length"]), float(cfg["lane_width"])
+    rules = rules_from_observation(f, driver, length, width)
+    reference = rules_from_observation({**f, "offset": f["e_y"]}, driver, length, width)  # the reference lane's band
     try:
-        res = {"labels": args.labels, **breakdown(desired, rules, f, args.brake, float(cfg["lane_width"]))}
+        res = {"labels": args.labels, **breakdown(desired, rules, f, args.brake, width, reference)}
     except ValueError as exc:
         raise SystemExit(str(exc)) from None
     print(json.dumps(res))
