@@ -69,6 +69,8 @@ COST_WEIGHTS: dict[str, float] = {
     "b_ego": 1.5,  # [m/s^2] c_safe_gap: the ego's braking (the actuator limit)
     "b_lead": 4.0,  # [m/s^2] c_safe_gap: the leader's braking (traffic yields at up to 4 m/s^2)
     "s_sg": 2.0,  # [m] c_safe_gap: the gap left at standstill
+    "rho_yd": 0.0,  # c_yield weight: running a junction a committed crossing vehicle will occupy (not in the paper; 0: off)
+    "b_yd": 0.6,  # [m/s^2] c_yield: the deceleration a timely yield needs at most (cost from there to b_ego)
     "v_eps": 1.0,
     "collision_penalty": 100.0,
     "out_of_area_penalty": 400.0,
@@ -356,5 +358,11 @@ def validate_config(config: dict[str, Any]) -> None:
             raise ValueError(
                 f"config['cost_weights'][{name!r}] must be > 0, got {config['cost_weights'][name]!r}"
             )
+    cw = config["cost_weights"]
+    if cw["rho_yd"] > 0 and not cw["b_yd"] < cw["b_ego"]:
+        raise ValueError(
+            f"config['cost_weights']['b_yd'] = {cw['b_yd']!r} must be below b_ego = {cw['b_ego']!r} "
+            "when rho_yd > 0 (c_yield grows from b_yd to b_ego)"
+        )
     _number(config, "braking_threshold")
     _positive(config, "braking_gap", strict=False)

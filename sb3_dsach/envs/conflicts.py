@@ -31,6 +31,7 @@ __all__ = [
     "crossing_occupancy",
     "ego_path",
     "travel_time",
+    "yield_need",
 ]
 
 
@@ -104,6 +105,27 @@ def crossing_occupancy(cross: np.ndarray, junction, y_lo: float, y_hi: float) ->
     }
 
 
+def next_conflict(
+    geometry, traffic, x: float, y: float, ego_length: float, ego_width: float, reach: float, margin: float
+) -> tuple[float, float, dict[str, np.ndarray]] | None:
+    """The next conflict area of the ego's lane (the first junction whose area the ego's rear has not
+    left, entry within ``reach`` of its front bumper): ``(lo, hi, occupancy)``, the area's x range and
+    :func:`crossing_occupancy` of that junction's committed crossing vehicles on the ego's path
+    (:func:`ego_path` with ``margin``); None when there is none."""
+    front, rear = x + 0.5 * ego_length, x - 0.5 * ego_length
+    lane = geometry.ego_lane_of(y)
+    best = None
+    for ji, jn in enumerate(geometry.junctions):
+        lo, hi = float(jn.lane_conflict_lo[lane]), float(jn.lane_conflict_hi[lane])
+        if rear <= hi and lo - front <= reach and (best is None or lo < best[1]):
+            best = (ji, lo, hi, jn)
+    if best is None:
+        return None
+    ji, lo, hi, jn = best
+    y_lo, y_hi = ego_path(y, geometry.lane_centre(lane), ego_width, margin)
+    return lo, hi, crossing_occupancy(traffic.cross[:, traffic.cross_j == ji], jn, y_lo, y_hi)
+
+
 def conflict_block(
     geometry,
     traffic,
@@ -127,20 +149,48 @@ def conflict_block(
     reach, horizon, horizon``.
     """
     front, rear = x + 0.5 * ego_length, x - 0.5 * ego_length
-    lane = geometry.ego_lane_of(y)
-    best = None
-    for ji, jn in enumerate(geometry.junctions):
-        lo, hi = float(jn.lane_conflict_lo[lane]), float(jn.lane_conflict_hi[lane])
-        if rear <= hi and lo - front <= reach and (best is None or lo < best[1]):
-            best = (ji, lo, hi, jn)
-    if best is None:
+    nxt = next_conflict(geometry, traffic, x, y, ego_length, ego_width, reach, margin)
+    if nxt is None:
         return np.array([0.0, reach, reach, horizon, horizon])
-    ji, lo, hi, jn = best
-    y_lo, y_hi = ego_path(y, geometry.lane_centre(lane), ego_width, margin)
-    occ = crossing_occupancy(traffic.cross[:, traffic.cross_j == ji], jn, y_lo, y_hi)
+    lo, hi, occ = nxt
     t_in = t_out = horizon
     if occ["c_in"].size:
         k = int(np.argmin(occ["c_in"]))
         t_in = min(max(float(occ["c_in"][k]), 0.0), horizon)
         t_out = min(max(float(occ["c_out"][k]), 0.0), horizon)
     return np.array([1.0, lo - front, hi - rear, t_in, t_out])
+
+
+def yield_need(
+    occupancy: dict[str, np.ndarray],
+    d_entry: float,
+    front: float,
+    rear: float,
+    u: float,
+    v_ref: float,
+    a_enter: float,
+    a_leave: float,
+    time_margin: float = 1.0,
+    stop_margin: float = 2.0,
+) -> float:
+    """The deceleration [m/s^2] the ego needs to yield at a conflict area (the driver's rule 4).
+
+    ``occupancy``: :func:`crossing_occupancy` of the area's committed crossing vehicles on the
+    ego's path; ``d_entry``: the ego's front bumper to the area's entry. For each vehicle the ego
+    would cover its x range (``x_lo`` .. ``x_hi``) from ``t_e_in`` to ``t_e_out`` (its front
+    reaching ``x_lo`` at ``a_enter``, its rear leaving ``x_hi`` at ``a_leave``, up to ``v_ref``);
+    if that overlaps the vehicle's ``c_in`` .. ``c_out`` (widened by ``time_margin``) the ego has to
+    stop ``stop_margin`` before the entry: the need is ``u^2 / (2 (d_entry - stop_margin))``. 0
+    without such a clash, when the ego stands before the area, and once it is within
+    ``stop_margin`` of the entry or inside (committed: the driver goes on there too).
+    """
+    room = d_entry - stop_margin
+    if room <= 0.0 or u < 0.3 or not occupancy["c_in"].size:
+        return 0.0
+    v_max = max(v_ref, 1.0)
+    for c_in, c_out, x_lo, x_hi in zip(occupancy["c_in"], occupancy["c_out"], occupancy["x_lo"], occupancy["x_hi"]):
+        t_e_in = travel_time(float(x_lo) - front, u, a_enter, v_max)
+        t_e_out = travel_time(float(x_hi) - rear, u, a_leave, v_max)
+        if c_in < t_e_out + time_margin and c_out > t_e_in - time_margin:
+            return u * u / (2.0 * max(room, 0.1))
+    return 0.0

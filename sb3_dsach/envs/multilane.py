@@ -22,8 +22,8 @@ from gymnasium import spaces
 from highway_env.envs.common.abstract import AbstractEnv
 
 from sb3_dsach.envs.config import MULTILANE_DEFAULTS, validate_config
-from sb3_dsach.envs.conflicts import conflict_block
-from sb3_dsach.envs.dynamics import DEFAULT_PARAMS, apply_action, bicycle_step
+from sb3_dsach.envs.conflicts import CONFLICT_PATH_MARGIN, conflict_block, next_conflict, yield_need
+from sb3_dsach.envs.dynamics import AX_MAX, DEFAULT_PARAMS, apply_action, bicycle_step
 from sb3_dsach.envs.observation import (
     assemble,
     observation_scale_vector,
@@ -214,6 +214,20 @@ class MultiLaneEnv(AbstractEnv):
         return obs, info["reward_terms"]["reward"], terminated, truncated, info
 
     # ------------------------------------------------------------------ measurements
+    def _yield_cost(self, x: float, y: float, u: float) -> float:
+        """``c_yield = rho_yd clip((need - b_yd) / (b_ego - b_yd), 0, 1)``, ``need`` the deceleration
+        that yields at the next conflict area (:func:`sb3_dsach.envs.conflicts.yield_need`)."""
+        nxt = next_conflict(
+            self.geometry, self.traffic, x, y, self._ego_length, self._ego_width, self._perception, CONFLICT_PATH_MARGIN
+        )
+        if nxt is None:
+            return 0.0
+        lo, _, occ = nxt
+        front, rear = x + 0.5 * self._ego_length, x - 0.5 * self._ego_length
+        need = yield_need(occ, lo - front, front, rear, u, self.v_ref, AX_MAX, 0.5 * AX_MAX)
+        cw = self._cw
+        return cw["rho_yd"] * min(max((need - cw["b_yd"]) / (cw["b_ego"] - cw["b_yd"]), 0.0), 1.0)
+
     def _evaluate(self, d_a_x: float, d_delta: float, _unused: float) -> tuple[np.ndarray, dict]:
         """Observation and info of the current state (no state change)."""
         x, y, phi, u, v, w = self.state
@@ -257,6 +271,9 @@ class MultiLaneEnv(AbstractEnv):
             side=side, rear=rear, v_along=vs * np.cos(h_rel), look_ahead=self._perception,
         )
         front_gap = cterms.pop("front_gap")
+        cterms["c_yield"] = 0.0
+        if self._cw["rho_yd"] > 0.0:
+            cterms["c_yield"] = self._yield_cost(x, y, u)
         cterms["collision"] = self._cw["collision_penalty"] if crashed else 0.0
         cterms["out_of_area"] = self._cw["out_of_area_penalty"] if out_of_area else 0.0
         cost = (
@@ -268,6 +285,7 @@ class MultiLaneEnv(AbstractEnv):
             + cterms["out_of_area"]
             + cterms["c_approach"]
             + cterms["c_safe_gap"]
+            + cterms["c_yield"]
         )
         y_ref = g.lane_centre(self.ref_lane)
         o_ref = reference_errors(y, phi, u, y_ref, self.v_ref, self._previews)

@@ -147,6 +147,11 @@ class MultiLaneVecEnv(VecEnv):
                 "config['conflict_observation'] = True is computed by the single-scene env only; "
                 "use --vec-env dummy (SB3's DummyVecEnv of MultiLaneEnv)"
             )
+        if shell.config["cost_weights"]["rho_yd"] > 0.0:
+            raise ValueError(
+                f"config['cost_weights']['rho_yd'] = {shell.config['cost_weights']['rho_yd']!r}: c_yield is "
+                "computed by the single-scene env only; use --vec-env dummy (SB3's DummyVecEnv of MultiLaneEnv)"
+            )
         self.render_mode = render_mode
         self.traffic: BatchedTraffic | None = None
         self._actions: np.ndarray | None = None
@@ -501,6 +506,7 @@ class MultiLaneVecEnv(VecEnv):
         for row, c_row, r_row, ev, d in zip(rows, cost_rows, reward_rows, event, diff):
             info = dict(zip(_INFO_KEYS, row))
             info["cost_terms"] = dict(zip(_COST_KEYS, c_row))
+            info["cost_terms"]["c_yield"] = 0.0  # refused above when on
             info["reward_terms"] = dict(zip(_REWARD_KEYS, r_row))
             info["event"] = _EVENTS[ev]
             info["reference"] = "keep" if d == 0 else ("left" if d < 0 else "right")

@@ -366,13 +366,17 @@ def fit_init_observation(setup: TrainingSetup, env_id: str, init_model: str | os
 
 
 def resolve_vec_env(vec_env: str, env_id: str, setup: TrainingSetup) -> str:
-    """``--vec-env auto`` -> ``batched`` for multilane-v0 with several scenes, no wrapper and no
-    conflict observation (which only the single-scene env computes), else ``dummy``."""
+    """``--vec-env auto`` -> ``batched`` for multilane-v0 with several scenes, no wrapper, no
+    conflict observation and no ``c_yield`` (which only the single-scene env computes), else ``dummy``."""
     from sb3_dsach.envs.vec_env import MULTILANE_IDS
 
     is_multilane = env_id in MULTILANE_IDS
     config = (setup.env_kwargs or {}).get("config") or {}
-    conflict = bool(config.get("conflict_observation", False)) if isinstance(config, dict) else False
+    conflict = False
+    if isinstance(config, dict):
+        weights = config.get("cost_weights") or {}
+        c_yield = isinstance(weights, dict) and float(weights.get("rho_yd", 0.0) or 0.0) > 0.0
+        conflict = bool(config.get("conflict_observation", False)) or c_yield
     if vec_env == "auto":
         batched = is_multilane and setup.n_envs > 1 and setup.env_wrapper is None and not conflict
         return "batched" if batched else "dummy"
