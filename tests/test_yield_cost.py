@@ -1,0 +1,82 @@
+"""The optional junction cost ``c_yield`` (cost_weights ``rho_yd`` > 0): the driver's rule 4 as a cost."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import sb3_dsach  # noqa: F401  (registers multilane-v0)
+from sb3_dsach.envs.conflicts import yield_need
+from sb3_dsach.envs.scripted import make_scripted_driver
+
+
+def _occupancy(c_in, c_out, x_lo, x_hi):
+    return {k: np.array(v, dtype=float) for k, v in (("c_in", c_in), ("c_out", c_out), ("x_lo", x_lo), ("x_hi", x_hi))}
+
+
+def test_yield_need_is_the_stopping_deceleration_when_the_passages_overlap():
+    # the ego (front at 30 m, rear at 25.2 m) drives at 8 m/s = v_ref: it covers [50, 55] from 2.5 s to 3.725 s
+    occ = _occupancy([1.0], [2.0], [50.0], [55.0])
+    need = yield_need(occ, 18.0, 30.0, 25.2, 8.0, 8.0, 0.8, 0.4, time_margin=1.0, stop_margin=2.0)
+    assert need == pytest.approx(64.0 / (2.0 * 16.0))
+    # the vehicle has left 1 s before the ego comes (2.0 + 1 margin > 2.5 still overlaps; 1.4 does not)
+    assert yield_need(_occupancy([0.5], [1.4], [50.0], [55.0]), 18.0, 30.0, 25.2, 8.0, 8.0, 0.8, 0.4) == 0.0
+    # it comes more than the margin after the ego has left
+    assert yield_need(_occupancy([4.8], [6.0], [50.0], [55.0]), 18.0, 30.0, 25.2, 8.0, 8.0, 0.8, 0.4) == 0.0
+    # a vehicle that will wait inside the path (c_out inf) overlaps any later passage
+    assert yield_need(_occupancy([3.0], [math.inf], [50.0], [55.0]), 18.0, 30.0, 25.2, 8.0, 8.0, 0.8, 0.4) > 0.0
+    # standing before the area, committed (within the stop margin or inside), no vehicle: no need
+    assert yield_need(occ, 18.0, 30.0, 25.2, 0.2, 8.0, 0.8, 0.4) == 0.0
+    assert yield_need(occ, 1.5, 30.0, 25.2, 8.0, 8.0, 0.8, 0.4) == 0.0
+    assert yield_need(occ, -3.0, 30.0, 25.2, 8.0, 8.0, 0.8, 0.4) == 0.0
+    assert yield_need(_occupancy([], [], [], []), 18.0, 30.0, 25.2, 8.0, 8.0, 0.8, 0.4) == 0.0
+
+
+def _drive(config, seed, steps=400):
+    """The scripted driver's episode: per step the cost, its terms, the state."""
+    env = gym.make("multilane-v0", config=config)
+    driver = make_scripted_driver("idm", env)
+    obs, _ = env.reset(seed=seed)
+    rows = []
+    for _ in range(steps):
+        obs, _, terminated, truncated, info = env.step(driver(obs))
+        rows.append((info["cost"], dict(info["cost_terms"]), np.array(env.unwrapped.state)))
+        if terminated or truncated:
+            break
+    return rows
+
+
+def test_c_yield_is_charged_where_the_driver_yields_and_changes_nothing_else():
+    seed = 11_000_008  # a validation scenario where the driver yields to a crossing vehicle
+    off = _drive({"reference_redraw_rate": 0.0}, seed)
+    on = _drive({"reference_redraw_rate": 0.0, "cost_weights": {"rho_yd": 30.0}}, seed)
+    assert len(on) == len(off)
+    c_yield = np.array([terms["c_yield"] for _, terms, _ in on])
+    assert np.all(c_yield >= 0.0) and np.all(c_yield <= 30.0) and c_yield.max() > 10.0
+    assert all(terms["c_yield"] == 0.0 for _, terms, _ in off)
+    for (cost_on, terms_on, s_on), (cost_off, terms_off, s_off) in zip(on, off):
+        np.testing.assert_array_equal(s_on, s_off)  # the cost does not change the scene
+        assert cost_on == pytest.approx(cost_off + terms_on["c_yield"])
+        assert {k: v for k, v in terms_on.items() if k != "c_yield"} == {k: v for k, v in terms_off.items() if k != "c_yield"}
+
+
+def test_bad_values_and_the_batched_env_refuse_with_one_line():
+    from sb3_dsach.envs.vec_env import MultiLaneVecEnv
+    from sb3_dsach.workflow.training import TrainingSetup, resolve_vec_env
+
+    with pytest.raises(ValueError, match=r"'b_yd'\] = 1.5 must be below b_ego = 1.5 when rho_yd > 0"):
+        gym.make("multilane-v0", config={"cost_weights": {"rho_yd": 1.0, "b_yd": 1.5}})
+    with pytest.raises(ValueError, match=r"'rho_yd'\] must be >= 0, got -1"):
+        gym.make("multilane-v0", config={"cost_weights": {"rho_yd": -1.0}})
+    with pytest.raises(ValueError, match=r"'rho_yd'\] = 30.0: c_yield is computed by the single-scene env only"):
+        MultiLaneVecEnv(2, config={"cost_weights": {"rho_yd": 30.0}})
+    setup = TrainingSetup(1000, 20, None, {"config": {"cost_weights": {"rho_yd": 30.0}}})
+    assert resolve_vec_env("auto", "multilane-v0", setup) == "dummy"
+    vec = MultiLaneVecEnv(2)
+    vec.reset()
+    _, _, _, infos = vec.step(np.zeros((2, 2), dtype=np.float32))
+    assert infos[0]["cost_terms"]["c_yield"] == 0.0  # the same keys as the single-scene env
+    vec.close()
