@@ -5,7 +5,8 @@ each enters and leaves a y interval of the main road (the ego's path) and the x 
 there. The rule-based driver (:mod:`sb3_dsach.envs.scripted`) yields with it, and the optional
 *conflict observation* (``config["conflict_observation"]``, :func:`conflict_block`) hands the
 same prediction to the learner: five floats appended to the 93 of
-:mod:`sb3_dsach.envs.observation`.
+:mod:`sb3_dsach.envs.observation`; the optional cost ``c_yield`` (``cost_weights["rho_yd"]``,
+:func:`yield_need`) charges the deceleration the driver's yielding rule needs.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ __all__ = [
     "conflict_block",
     "crossing_occupancy",
     "ego_path",
+    "next_conflict",
     "travel_time",
     "yield_need",
 ]

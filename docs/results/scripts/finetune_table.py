@@ -82,6 +82,10 @@ MODELS = [
     _run_row(f"15: as 14's third round with 0.5e6 env steps (labels accumulate), seed {seed}", D / f"dgL_seed{seed}") for seed in (0, 1)
 ] + [
     _run_row(f"16: the shipped dgc2 seed 0 + 0.3e6 with its settings on fresh seeds (fifth round), seed {seed}", D / f"dgc3_seed{seed}") for seed in (2, 3, 4, 5)
+] + [
+    _run_row(f"17: as 16 on a junction-dense training scene (3 junctions, crossing flows 400-1200), seed {seed}", D / f"jd3_seed{seed}") for seed in (2, 3)
+] + [
+    _run_row(f"17: as 16 with the junction cost c_yield (rho_yd 30), seed {seed}", D / f"yd_seed{seed}") for seed in (2, 3)
 ]  # fmt: skip
 
 
