@@ -443,3 +443,18 @@ def test_driver_observability_reproduces_the_driver_behind_a_leader_from_the_obs
     monkeypatch.setattr("sys.argv", ["driver_observability.py", str(tmp_path / "old.npz")])
     with pytest.raises(SystemExit, match="has no 'desired'"):
         do.main()
+
+
+def test_yield_trace_summarises_the_charge_before_a_collision(model):
+    yt = _load("yield_trace")
+    rows = [{"step": k + 1, "speed": 7.0, "c_yield": 30.0 if 3 <= k + 1 <= 7 else 0.0, "a_x": -0.1 * k, "event": "normal"} for k in range(10)]
+    rows[-1]["event"] = "collision"
+    res = yt.summary(rows, last=8)
+    assert res == {
+        "end": "collision", "steps": 10, "c_yield_per_step": 15.0, "share_charged": 0.5,
+        "charged_from_s_before": 0.7, "charged_until_s_before": 0.3, "min_a_x_in_window": -0.9,
+    }  # fmt: skip
+    rows[-1]["event"] = "normal"
+    assert "charged_from_s_before" not in yt.summary(rows, last=8)
+    traced = yt.trace(model, 11_000_000, long_route=False, rho_yd=30.0)
+    assert traced and all(r["c_yield"] >= 0.0 for r in traced) and traced[-1]["step"] == len(traced)
