@@ -438,7 +438,7 @@ def test_driver_observability_reproduces_the_driver_behind_a_leader_from_the_obs
     do.main()
     out = json.load(open(tmp_path / "o.json"))
     assert json.loads(capsys.readouterr().out)["states"] == 4 == out["states"]
-    assert out["not_reproduced"]["reference_band_reproduces"] == 0.0  # nothing missed, the ego in its reference lane
+    assert out["not_reproduced"]["reference_band_reproduces"] == 0.0 and out["either_band"]["braking_reproduced"] == 1.0
     np.savez(tmp_path / "old.npz", obs=np.asarray(obs))
     monkeypatch.setattr("sys.argv", ["driver_observability.py", str(tmp_path / "old.npz")])
     with pytest.raises(SystemExit, match="has no 'desired'"):

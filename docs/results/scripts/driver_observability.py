@@ -22,7 +22,8 @@ The states where none of them brakes are split by what is in the observation the
 in the conflict block, and a reference lane other than the ego's lane (the driver then holds the
 reference lane once it is clear and brakes for that lane's leader; ``reference_band_reproduces``:
 the share of those the same rules reproduce with the reference lane's band in place of the
-ego's). Prints one JSON object.
+ego's). ``either_band``: the rules with the leaders of both bands, which lane the driver holds
+being its own state. Prints one JSON object.
 """
 
 from __future__ import annotations
@@ -168,6 +169,11 @@ def breakdown(
         sel = missed & other_ref
         share = float((reference_rules["yield"][sel] <= -brake).mean()) if sel.any() else 0.0
         res["not_reproduced"]["reference_band_reproduces"] = round(share, 3)
+        either = np.minimum(rules["yield"], reference_rules["yield"]) <= -brake  # leaders of both bands
+        res["either_band"] = {
+            "braking_reproduced": round(float(either[brakes].mean()), 3),
+            "false_brakes": round(float(either[~brakes].mean()), 4),
+        }
     return res
 
 
