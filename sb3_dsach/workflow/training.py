@@ -375,7 +375,8 @@ def resolve_vec_env(vec_env: str, env_id: str, setup: TrainingSetup) -> str:
     conflict = False
     if isinstance(config, dict):
         weights = config.get("cost_weights") or {}
-        c_yield = isinstance(weights, dict) and float(weights.get("rho_yd", 0.0) or 0.0) > 0.0
+        rho_yd = weights.get("rho_yd", 0.0) if isinstance(weights, dict) else 0.0
+        c_yield = isinstance(rho_yd, (int, float)) and rho_yd > 0.0  # a bad value: the env's validation names it
         conflict = bool(config.get("conflict_observation", False)) or c_yield
     if vec_env == "auto":
         batched = is_multilane and setup.n_envs > 1 and setup.env_wrapper is None and not conflict
