@@ -28,6 +28,7 @@ __all__ = [
     "CONFLICT_FEATURES",
     "CONFLICT_HORIZON",
     "CONFLICT_PATH_MARGIN",
+    "block_of",
     "conflict_block",
     "crossing_occupancy",
     "ego_path",
@@ -150,8 +151,18 @@ def conflict_block(
     when there is none, or it will wait on the path). No area within ``reach``: ``0, reach,
     reach, horizon, horizon``.
     """
-    front, rear = x + 0.5 * ego_length, x - 0.5 * ego_length
     nxt = next_conflict(geometry, traffic, x, y, ego_length, ego_width, reach, margin)
+    return block_of(nxt, x + 0.5 * ego_length, x - 0.5 * ego_length, reach, horizon)
+
+
+def block_of(
+    nxt: tuple[float, float, dict[str, np.ndarray]] | None,
+    front: float,
+    rear: float,
+    reach: float,
+    horizon: float = CONFLICT_HORIZON,
+) -> np.ndarray:
+    """:func:`conflict_block` from :func:`next_conflict`'s answer and the ego's bumpers' x."""
     if nxt is None:
         return np.array([0.0, reach, reach, horizon, horizon])
     lo, hi, occ = nxt

@@ -22,7 +22,7 @@ from gymnasium import spaces
 from highway_env.envs.common.abstract import AbstractEnv
 
 from sb3_dsach.envs.config import MULTILANE_DEFAULTS, validate_config
-from sb3_dsach.envs.conflicts import CONFLICT_PATH_MARGIN, conflict_block, next_conflict, yield_need
+from sb3_dsach.envs.conflicts import CONFLICT_PATH_MARGIN, block_of, next_conflict, yield_need
 from sb3_dsach.envs.dynamics import AX_MAX, DEFAULT_PARAMS, apply_action, bicycle_step
 from sb3_dsach.envs.observation import (
     assemble,
@@ -214,16 +214,13 @@ class MultiLaneEnv(AbstractEnv):
         return obs, info["reward_terms"]["reward"], terminated, truncated, info
 
     # ------------------------------------------------------------------ measurements
-    def _yield_cost(self, x: float, y: float, u: float) -> float:
+    def _yield_cost(self, nxt, front: float, rear: float, u: float) -> float:
         """``c_yield = rho_yd clip((need - b_yd) / (b_ego - b_yd), 0, 1)``, ``need`` the deceleration
-        that yields at the next conflict area (:func:`sb3_dsach.envs.conflicts.yield_need`)."""
-        nxt = next_conflict(
-            self.geometry, self.traffic, x, y, self._ego_length, self._ego_width, self._perception, CONFLICT_PATH_MARGIN
-        )
+        that yields at the next conflict area ``nxt`` (:func:`sb3_dsach.envs.conflicts.next_conflict`,
+        :func:`~sb3_dsach.envs.conflicts.yield_need`)."""
         if nxt is None:
             return 0.0
         lo, _, occ = nxt
-        front, rear = x + 0.5 * self._ego_length, x - 0.5 * self._ego_length
         need = yield_need(occ, lo - front, front, rear, u, self.v_ref, AX_MAX, 0.5 * AX_MAX)
         cw = self._cw
         return cw["rho_yd"] * min(max((need - cw["b_yd"]) / (cw["b_ego"] - cw["b_yd"]), 0.0), 1.0)
@@ -271,9 +268,13 @@ class MultiLaneEnv(AbstractEnv):
             side=side, rear=rear, v_along=vs * np.cos(h_rel), look_ahead=self._perception,
         )
         front_gap = cterms.pop("front_gap")
-        cterms["c_yield"] = 0.0
-        if self._cw["rho_yd"] > 0.0:
-            cterms["c_yield"] = self._yield_cost(x, y, u)
+        ego_front, ego_rear = x + 0.5 * self._ego_length, x - 0.5 * self._ego_length
+        nxt = None  # the next conflict area, for the conflict block and c_yield alike
+        if self._conflict or self._cw["rho_yd"] > 0.0:
+            nxt = next_conflict(
+                g, self.traffic, x, y, self._ego_length, self._ego_width, self._perception, CONFLICT_PATH_MARGIN
+            )
+        cterms["c_yield"] = self._yield_cost(nxt, ego_front, ego_rear, u) if self._cw["rho_yd"] > 0.0 else 0.0
         cterms["collision"] = self._cw["collision_penalty"] if crashed else 0.0
         cterms["out_of_area"] = self._cw["out_of_area_penalty"] if out_of_area else 0.0
         cost = (
@@ -293,9 +294,7 @@ class MultiLaneEnv(AbstractEnv):
         rterms = reward_terms(e_y, e_v, e_phi, w, self.a_x, self.delta, d_a_x, d_delta, self._rw)
         o_b = (d_left, d_right)
         o_ego = (u, v, w, self.delta, self.a_x, self.delta_prev, self.a_x_prev)
-        o_conf = None
-        if self._conflict:
-            o_conf = conflict_block(g, self.traffic, x, y, self._ego_length, self._ego_width, self._perception)
+        o_conf = block_of(nxt, ego_front, ego_rear, self._perception) if self._conflict else None
         self._blocks = (o_b, o_ego, o_sur, o_conf)
         obs = assemble(o_b, o_ego, o_ref, o_sur, self._scale, o_conf)
         if crashed:
