@@ -35,9 +35,10 @@ import math
 import numpy as np
 
 from sb3_dsach.envs.config import MULTILANE_DEFAULTS as DEFAULT_CONFIG
+from sb3_dsach.envs.conflicts import travel_time
 from sb3_dsach.envs.dynamics import AX_MAX, AX_MIN
 from sb3_dsach.envs.observation import BLOCKS, N_SURROUNDING, OBS_SIZE, SUR_FEATURES, observation_scale_vector
-from sb3_dsach.envs.scripted import IDMDriver, idm_desired_acceleration
+from sb3_dsach.envs.scripted import IDMDriver
 
 
 def observed(obs: np.ndarray, config: dict = DEFAULT_CONFIG) -> dict[str, np.ndarray]:
@@ -63,30 +64,16 @@ def observed(obs: np.ndarray, config: dict = DEFAULT_CONFIG) -> dict[str, np.nda
     return out
 
 
-def _travel_time(d: np.ndarray, v0: np.ndarray, acc: float, v_max: np.ndarray) -> np.ndarray:
-    """:func:`sb3_dsach.envs.conflicts.travel_time` for arrays (acc > 0)."""
-    d, v0, v_max = np.maximum(d, 0.0), np.maximum(v0, 0.0), np.maximum(v_max, 1.0)
-    t1 = np.maximum(v_max - v0, 0.0) / acc
-    d1 = v0 * t1 + 0.5 * acc * t1 * t1
-    return np.where(d <= d1, (np.sqrt(v0 * v0 + 2.0 * acc * d) - v0) / acc, t1 + (d - d1) / v_max)
-
-
 def _follow(f: dict, driver: IDMDriver, gap: np.ndarray, v_lead: np.ndarray, v0: np.ndarray) -> np.ndarray:
-    """The driver's ``_follow`` (IDM + braking-distance check) per state; gap inf: free road."""
-    acc = np.empty(len(gap))
-    for i, (u, g, vl, v00) in enumerate(zip(f["u"], gap, v_lead, v0)):
-        lead = math.isfinite(g)
-        a = idm_desired_acceleration(
-            u, v00, g if lead else None, vl, AX_MAX, driver.comfort_braking, driver.time_gap,
-            driver.standstill, driver.free_exponent,
-        )  # fmt: skip
-        if lead:
-            room = g - driver.min_gap + vl * vl / (2.0 * driver.leader_braking)
-            need = u * u / (2.0 * max(room, 0.1))
-            if need > driver.planning_braking:
-                a = min(a, -need)
-        acc[i] = a
-    return acc
+    """The driver's own car-following law (``IDMDriver._follow``: IDM + braking-distance check) per
+    state; gap inf: free road."""
+    return np.array([
+        driver._follow(u, v00, g if math.isfinite(g) else None, vl)
+        for u, g, vl, v00 in zip(f["u"], gap, v_lead, v0)
+    ])  # fmt: skip
+
+
+_travel_time = np.vectorize(travel_time, otypes=[float])  # the driver's travel_time, per state
 
 
 def rules_from_observation(f: dict, driver: IDMDriver, ego_length: float, lane_width: float) -> dict[str, np.ndarray]:
@@ -122,8 +109,9 @@ def rules_from_observation(f: dict, driver: IDMDriver, ego_length: float, lane_w
     out["crossing"] = np.clip(_follow(f, driver, g2, v2, v0), AX_MIN, AX_MAX)
     acc = out["crossing"].copy()
     if "present" in f:
-        t_e_in = _travel_time(f["d_in"], u, AX_MAX, f["v_ref"])
-        t_e_out = _travel_time(f["d_out"], u, 0.5 * AX_MAX, f["v_ref"])
+        v_cruise = np.maximum(f["v_ref"], 1.0)  # the driver's v_cruise
+        t_e_in = _travel_time(f["d_in"], u, AX_MAX, v_cruise)
+        t_e_out = _travel_time(f["d_out"], u, 0.5 * AX_MAX, v_cruise)
         committed = f["t_in"] < 0.999 * 10.0  # the block reads its horizon when no vehicle comes
         clash = f["present"] & committed & (f["t_in"] < t_e_out + driver.time_margin) & (f["t_out"] > t_e_in - driver.time_margin)
         d_stop = f["d_in"] - driver.stop_margin
