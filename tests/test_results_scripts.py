@@ -443,9 +443,12 @@ def test_driver_observability_reproduces_the_driver_behind_a_leader_from_the_obs
     monkeypatch.setattr("sys.argv", ["driver_observability.py", str(tmp_path / "old.npz")])
     with pytest.raises(SystemExit, match="has no 'desired'"):
         do.main()
+    monkeypatch.setattr("sys.argv", ["driver_observability.py", str(tmp_path / "l.npz"), "--brake", "0"])
+    with pytest.raises(SystemExit, match="--brake must be a finite number > 0, got 0.0"):
+        do.main()
 
 
-def test_yield_trace_summarises_the_charge_before_a_collision(model):
+def test_yield_trace_summarises_the_charge_before_a_collision(model, monkeypatch):
     yt = _load("yield_trace")
     rows = [{"step": k + 1, "speed": 7.0, "c_yield": 30.0 if 3 <= k + 1 <= 7 else 0.0, "a_x": -0.1 * k, "event": "normal"} for k in range(10)]
     rows[-1]["event"] = "collision"
@@ -456,5 +459,8 @@ def test_yield_trace_summarises_the_charge_before_a_collision(model):
     }  # fmt: skip
     rows[-1]["event"] = "normal"
     assert "charged_from_s_before" not in yt.summary(rows, last=8)
+    monkeypatch.setattr("sys.argv", ["yield_trace.py", "m.zip", "11000000", "--rho-yd", "nan"])
+    with pytest.raises(SystemExit, match="--rho-yd must be a finite number > 0, got nan"):
+        yt.main()
     traced = yt.trace(model, 11_000_000, long_route=False, rho_yd=30.0)
     assert traced and all(r["c_yield"] >= 0.0 for r in traced) and traced[-1]["step"] == len(traced)
