@@ -462,5 +462,8 @@ def test_yield_trace_summarises_the_charge_before_a_collision(model, monkeypatch
     monkeypatch.setattr("sys.argv", ["yield_trace.py", "m.zip", "11000000", "--rho-yd", "nan"])
     with pytest.raises(SystemExit, match="--rho-yd must be a finite number > 0, got nan"):
         yt.main()
+    monkeypatch.setattr("sys.argv", ["yield_trace.py", "m.zip", "11000000", "--s-yd", "-1"])
+    with pytest.raises(SystemExit, match="--s-yd must be a finite number >= 0, got -1.0"):
+        yt.main()
     traced = yt.trace(model, 11_000_000, long_route=False, rho_yd=30.0)
     assert traced and all(r["c_yield"] >= 0.0 for r in traced) and traced[-1]["step"] == len(traced)

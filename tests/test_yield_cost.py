@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import sb3_dsach  # noqa: F401  (registers multilane-v0)
-from sb3_dsach.envs.conflicts import yield_need
+from sb3_dsach.envs.conflicts import yield_charge, yield_clash, yield_need
 from sb3_dsach.envs.scripted import make_scripted_driver
 
 
@@ -71,6 +71,9 @@ def test_bad_values_and_the_batched_env_refuse_with_one_line():
         gym.make("multilane-v0", config={"cost_weights": {"rho_yd": 1.0, "b_yd": 1.5}})
     with pytest.raises(ValueError, match=r"'rho_yd'\] must be >= 0, got -1"):
         gym.make("multilane-v0", config={"cost_weights": {"rho_yd": -1.0}})
+    with pytest.raises(ValueError, match=r"'s_yd'\] must be >= 0, got -2"):
+        gym.make("multilane-v0", config={"cost_weights": {"rho_yd": 1.0, "s_yd": -2.0}})
+    gym.make("multilane-v0", config={"cost_weights": {"rho_yd": 1.0, "b_yd": 1.5, "s_yd": 2.0}})  # b_ego unused
     with pytest.raises(ValueError, match=r"'rho_yd'\] = 30.0: c_yield is computed by the single-scene env only"):
         MultiLaneVecEnv(2, config={"cost_weights": {"rho_yd": 30.0}})
     setup = TrainingSetup(1000, 20, None, {"config": {"cost_weights": {"rho_yd": 30.0}}})
@@ -80,3 +83,47 @@ def test_bad_values_and_the_batched_env_refuse_with_one_line():
     _, _, _, infos = vec.step(np.zeros((2, 2), dtype=np.float32))
     assert infos[0]["cost_terms"]["c_yield"] == 0.0  # the same keys as the single-scene env
     vec.close()
+
+
+def test_yield_clash_and_the_two_forms_of_the_charge():
+    # the ego (front 30 m, rear 25.2 m, 8 m/s = v_ref) covers [50, 55] from 2.5 s to 3.725 s
+    occ = _occupancy([1.0], [2.0], [50.0], [55.0])
+    assert yield_clash(occ, 30.0, 25.2, 8.0, 8.0, 0.8, 0.4)  # within the 1 s margin
+    assert not yield_clash(occ, 30.0, 25.2, 8.0, 8.0, 0.8, 0.4, time_margin=0.0)  # gone before the ego comes
+    assert yield_clash(_occupancy([2.0], [3.0], [50.0], [55.0]), 30.0, 25.2, 8.0, 8.0, 0.8, 0.4, time_margin=0.0)
+    # inside the area (front past x_lo) the ego's passage starts now, even standing
+    assert yield_clash(_occupancy([0.5], [1.5], [50.0], [55.0]), 52.0, 47.2, 0.0, 8.0, 0.8, 0.4, time_margin=0.0)
+    assert not yield_clash(_occupancy([], [], [], []), 30.0, 25.2, 8.0, 8.0, 0.8, 0.4)
+    # the first form: clipped at b_ego, 0 when committed
+    assert yield_charge(1.05, False, 30.0, 0.6, 1.5, 0.0) == pytest.approx(15.0)
+    assert yield_charge(4.0, False, 30.0, 0.6, 1.5, 0.0) == yield_charge(9.0, False, 30.0, 0.6, 1.5, 0.0) == 30.0
+    assert yield_charge(0.0, True, 30.0, 0.6, 1.5, 0.0) == 0.0
+    # the second form: tanh, still growing past b_ego, and rho while the committed ego clashes
+    assert yield_charge(2.6, False, 30.0, 0.6, 1.5, 2.0) == pytest.approx(30.0 * math.tanh(1.0))
+    assert yield_charge(1.5, False, 30.0, 0.6, 1.5, 2.0) < yield_charge(4.0, False, 30.0, 0.6, 1.5, 2.0) < 30.0
+    assert yield_charge(0.5, False, 30.0, 0.6, 1.5, 2.0) == 0.0
+    assert yield_charge(0.0, True, 30.0, 0.6, 1.5, 2.0) == 30.0
+
+
+def test_the_second_form_charges_the_committed_agent_up_to_its_collision():
+    """On route 11000011 of the validation long route the shipped agent collides at a junction:
+    the first form is 0 in its last steps (committed), the second charges rho_yd up to the end."""
+    from sb3_dsach.pretrained import load_pretrained
+    from sb3_dsach.workflow.evaluation.scenarios import evaluation_config, make_env
+
+    model = load_pretrained(device="cpu")
+    ends = {}
+    for s_yd in (0.0, 2.0):
+        cfg = evaluation_config(long_route=True, overrides={"cost_weights": {"rho_yd": 30.0, "s_yd": s_yd}})
+        env = make_env("multilane-v0", cfg, agent=model)
+        obs, _ = env.reset(seed=11_000_011)
+        charges, events = [], []
+        for _ in range(400):
+            obs, _, terminated, truncated, info = env.step(model.predict(obs, deterministic=True)[0])
+            charges.append(info["cost_terms"]["c_yield"])
+            events.append(info["event"])
+            if terminated or truncated:
+                break
+        ends[s_yd] = (events[-1], charges[-5:], len(charges))
+    assert ends[0.0][0] == ends[2.0][0] == "collision" and ends[0.0][2] == ends[2.0][2]  # the same episode
+    assert ends[0.0][1] == [0.0] * 5 and ends[2.0][1] == [30.0] * 5

@@ -23,6 +23,8 @@ CONFLICT_FEATURES = 5
 CONFLICT_HORIZON = 10.0
 #: Lateral margin around the ego's body for the conflict block's path [m] (the driver's default).
 CONFLICT_PATH_MARGIN = 0.5
+#: [m] the driver yields with its front this far before a conflict area's entry (its rule 4)
+YIELD_STOP_MARGIN = 2.0
 
 __all__ = [
     "CONFLICT_FEATURES",
@@ -34,6 +36,9 @@ __all__ = [
     "ego_path",
     "next_conflict",
     "travel_time",
+    "YIELD_STOP_MARGIN",
+    "yield_charge",
+    "yield_clash",
     "yield_need",
 ]
 
@@ -184,7 +189,7 @@ def yield_need(
     a_enter: float,
     a_leave: float,
     time_margin: float = 1.0,
-    stop_margin: float = 2.0,
+    stop_margin: float = YIELD_STOP_MARGIN,
 ) -> float:
     """The deceleration [m/s^2] the ego needs to yield at a conflict area (the driver's rule 4).
 
@@ -200,10 +205,48 @@ def yield_need(
     room = d_entry - stop_margin
     if room <= 0.0 or u < 0.3 or not occupancy["c_in"].size:
         return 0.0
+    if yield_clash(occupancy, front, rear, u, v_ref, a_enter, a_leave, time_margin):
+        return u * u / (2.0 * max(room, 0.1))
+    return 0.0
+
+
+def yield_clash(
+    occupancy: dict[str, np.ndarray],
+    front: float,
+    rear: float,
+    u: float,
+    v_ref: float,
+    a_enter: float,
+    a_leave: float,
+    time_margin: float = 1.0,
+) -> bool:
+    """Whether the ego's passage through a conflict area overlaps a committed crossing vehicle's.
+
+    The test of :func:`yield_need`: for each vehicle of ``occupancy`` the ego covers its x range
+    (``x_lo`` .. ``x_hi``) from ``t_e_in`` (its front reaching ``x_lo`` at ``a_enter``; 0 once
+    there) to ``t_e_out`` (its rear leaving ``x_hi`` at ``a_leave``), both up to ``v_ref``; a clash
+    is ``c_in < t_e_out + time_margin`` and ``c_out > t_e_in - time_margin``.
+    """
     v_max = max(v_ref, 1.0)
     for c_in, c_out, x_lo, x_hi in zip(occupancy["c_in"], occupancy["c_out"], occupancy["x_lo"], occupancy["x_hi"]):
         t_e_in = travel_time(float(x_lo) - front, u, a_enter, v_max)
         t_e_out = travel_time(float(x_hi) - rear, u, a_leave, v_max)
         if c_in < t_e_out + time_margin and c_out > t_e_in - time_margin:
-            return u * u / (2.0 * max(room, 0.1))
-    return 0.0
+            return True
+    return False
+
+
+def yield_charge(need: float, committed_clash: bool, rho: float, b_yd: float, b_ego: float, s_yd: float) -> float:
+    """``c_yield`` from :func:`yield_need`'s deceleration ``need`` [m/s^2].
+
+    ``s_yd`` = 0 (the first form): ``rho clip((need - b_yd) / (b_ego - b_yd), 0, 1)``, 0 once the
+    ego is committed. ``s_yd`` > 0 (the second form): ``rho tanh(max(need - b_yd, 0) / s_yd)``,
+    which keeps growing past ``b_ego``, and ``rho`` while ``committed_clash`` (the ego, moving within
+    the stop margin of the entry or inside the area, has a passage that overlaps a crossing
+    vehicle's: :func:`yield_clash`).
+    """
+    if s_yd <= 0.0:
+        return rho * min(max((need - b_yd) / (b_ego - b_yd), 0.0), 1.0)
+    if committed_clash:
+        return rho
+    return rho * math.tanh(max(need - b_yd, 0.0) / s_yd)

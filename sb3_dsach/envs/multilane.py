@@ -22,7 +22,15 @@ from gymnasium import spaces
 from highway_env.envs.common.abstract import AbstractEnv
 
 from sb3_dsach.envs.config import MULTILANE_DEFAULTS, validate_config
-from sb3_dsach.envs.conflicts import CONFLICT_PATH_MARGIN, block_of, next_conflict, yield_need
+from sb3_dsach.envs.conflicts import (
+    CONFLICT_PATH_MARGIN,
+    YIELD_STOP_MARGIN,
+    block_of,
+    next_conflict,
+    yield_charge,
+    yield_clash,
+    yield_need,
+)
 from sb3_dsach.envs.dynamics import AX_MAX, DEFAULT_PARAMS, apply_action, bicycle_step
 from sb3_dsach.envs.observation import (
     assemble,
@@ -215,15 +223,25 @@ class MultiLaneEnv(AbstractEnv):
 
     # ------------------------------------------------------------------ measurements
     def _yield_cost(self, nxt, front: float, rear: float, u: float) -> float:
-        """``c_yield = rho_yd clip((need - b_yd) / (b_ego - b_yd), 0, 1)``, ``need`` the deceleration
-        that yields at the next conflict area ``nxt`` (:func:`sb3_dsach.envs.conflicts.next_conflict`,
-        :func:`~sb3_dsach.envs.conflicts.yield_need`)."""
+        """``c_yield`` (:func:`sb3_dsach.envs.conflicts.yield_charge`) at the next conflict area
+        ``nxt`` (:func:`~sb3_dsach.envs.conflicts.next_conflict`): from the deceleration
+        :func:`~sb3_dsach.envs.conflicts.yield_need` says a yield takes and, in the second form
+        (``s_yd`` > 0), whether the committed ego's passage overlaps a crossing vehicle's
+        (:func:`~sb3_dsach.envs.conflicts.yield_clash` without a time margin)."""
         if nxt is None:
             return 0.0
         lo, _, occ = nxt
-        need = yield_need(occ, lo - front, front, rear, u, self.v_ref, AX_MAX, 0.5 * AX_MAX)
+        d_entry = lo - front
+        need = yield_need(occ, d_entry, front, rear, u, self.v_ref, AX_MAX, 0.5 * AX_MAX, stop_margin=YIELD_STOP_MARGIN)
         cw = self._cw
-        return cw["rho_yd"] * min(max((need - cw["b_yd"]) / (cw["b_ego"] - cw["b_yd"]), 0.0), 1.0)
+        committed = (
+            cw["s_yd"] > 0.0
+            and d_entry <= YIELD_STOP_MARGIN
+            and (d_entry <= 0.0 or u >= 0.3)
+            and bool(occ["c_in"].size)
+            and yield_clash(occ, front, rear, u, self.v_ref, AX_MAX, 0.5 * AX_MAX, time_margin=0.0)
+        )
+        return yield_charge(need, committed, cw["rho_yd"], cw["b_yd"], cw["b_ego"], cw["s_yd"])
 
     def _evaluate(self, d_a_x: float, d_delta: float, _unused: float) -> tuple[np.ndarray, dict]:
         """Observation and info of the current state (no state change)."""

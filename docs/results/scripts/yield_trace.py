@@ -1,9 +1,9 @@
 """The junction cost ``c_yield`` along one evaluation episode, and what the policy did meanwhile.
 
-    python docs/results/scripts/yield_trace.py MODEL.zip SEED [--long-route] [--rho-yd 30] [--last 60]
+    python docs/results/scripts/yield_trace.py MODEL.zip SEED [--long-route] [--rho-yd 30] [--s-yd 0] [--last 60]
 
 Drives the model deterministically (without reference selection, as the traces of the earlier
-sections) on the scenario ``SEED`` of ``evaluation_config`` with ``cost_weights.rho_yd`` set, which
+sections) on the scenario ``SEED`` of ``evaluation_config`` with ``cost_weights.rho_yd`` (and ``s_yd``, the term's form) set, which
 changes the cost only, not the episode. Prints one JSON line with the episode's end, its steps,
 ``c_yield`` per step and the share of steps where it is above 0; when the episode ends in a
 collision, also when the term first charged in the last ``--last`` steps (seconds before the end)
@@ -22,9 +22,9 @@ from sb3_dsach.workflow.evaluation.scenarios import evaluation_config, make_env
 from sb3_dsach.workflow.models import load_model
 
 
-def trace(model, seed: int, long_route: bool, rho_yd: float) -> list[dict]:
+def trace(model, seed: int, long_route: bool, rho_yd: float, s_yd: float = 0.0) -> list[dict]:
     """Per step of the episode: step, speed, c_yield, a_x, event."""
-    cfg = evaluation_config(long_route=long_route, overrides={"cost_weights": {"rho_yd": rho_yd}})
+    cfg = evaluation_config(long_route=long_route, overrides={"cost_weights": {"rho_yd": rho_yd, "s_yd": s_yd}})
     env = make_env("multilane-v0", cfg, agent=model)
     obs, _ = env.reset(seed=seed)
     rows = []
@@ -63,12 +63,15 @@ def main() -> None:
     parser.add_argument("seed", type=int)
     parser.add_argument("--long-route", action="store_true")
     parser.add_argument("--rho-yd", type=float, default=30.0)
+    parser.add_argument("--s-yd", type=float, default=0.0)
     parser.add_argument("--last", type=int, default=60)
     args = parser.parse_args()
     if not (math.isfinite(args.rho_yd) and args.rho_yd > 0.0):
         raise SystemExit(f"--rho-yd must be a finite number > 0, got {args.rho_yd}")
+    if not (math.isfinite(args.s_yd) and args.s_yd >= 0.0):
+        raise SystemExit(f"--s-yd must be a finite number >= 0, got {args.s_yd}")
     th.set_num_threads(1)
-    rows = trace(load_model(args.model, device="cpu"), args.seed, args.long_route, args.rho_yd)
+    rows = trace(load_model(args.model, device="cpu"), args.seed, args.long_route, args.rho_yd, args.s_yd)
     res = summary(rows, args.last)
     print(json.dumps(res))
     if res["end"] == "collision":
