@@ -291,12 +291,17 @@ def test_driver_labels_refuse_what_they_cannot_label():
 
 def test_train_driver_labels_feed_the_cloning_term(tmp_path, capsys):
     out = tmp_path / "run"
-    args = ["--algo", "dsach", "--env", "multilane-v0", "--timesteps", "40", "--driver-labels", "2", "--out",
-            str(out), "--checkpoint-freq", "0", "--no-tensorboard", "--verbose", "0",
-            "-params", "n_envs:2", "learning_starts:10", "buffer_size:500", "batch_size:16",
-            "policy_kwargs:dict(net_arch=[16])", "demonstration_weight:1.0", "policy_delay:1"]  # fmt: skip
-    assert main([*args, "--brake-label-repeat", "3"]) == 0
+
+    def args(run):
+        return ["--algo", "dsach", "--env", "multilane-v0", "--timesteps", "40", "--driver-labels", "2", "--out",
+                str(run), "--checkpoint-freq", "0", "--no-tensorboard", "--verbose", "0",
+                "-params", "n_envs:2", "learning_starts:10", "buffer_size:500", "batch_size:16",
+                "policy_kwargs:dict(net_arch=[16])", "demonstration_weight:1.0", "policy_delay:1"]  # fmt: skip
+
+    assert main([*args(out), "--brake-label-repeat", "3"]) == 0
     assert "driver labels the learner's states every 2 env steps (braking labels 3 times)" in capsys.readouterr().out
+    assert main([*args(tmp_path / "ego"), "--label-lane", "ego"]) == 0
+    assert "every 2 env steps in the lane the ego is in" in capsys.readouterr().out
     assert "vec_env: dummy" in (out / "config.yml").read_text()  # auto picks the env the driver can read
     assert (out / "model.zip").is_file()
 
@@ -313,6 +318,7 @@ def test_train_driver_labels_feed_the_cloning_term(tmp_path, capsys):
         (["--driver-labels", "2", "--env", "Pendulum-v1"], "--driver-labels drives multilane-v0 .* 'Pendulum-v1'"),
         (["--driver-labels", "2", "--brake-label-repeat", "0"], "--brake-label-repeat must be >= 1, got 0"),
         (["--brake-label-repeat", "2"], "--brake-label-repeat 2 repeats driver labels: pass --driver-labels K"),
+        (["--label-lane", "ego"], "--label-lane ego sets the labelling driver's lane: pass --driver-labels K"),
     ],
 )
 def test_train_refuses_bad_driver_label_options(tmp_path, extra, message):
@@ -320,3 +326,26 @@ def test_train_refuses_bad_driver_label_options(tmp_path, extra, message):
             "--no-tensorboard", "--verbose", "0", *extra]  # fmt: skip
     with pytest.raises(ValueError, match=message):
         main(args)
+
+
+def test_a_labelling_driver_with_lane_from_ego_reads_the_lane_the_ego_is_in():
+    """The learner has moved to the next lane on its own: the default driver still holds the lane it
+    chose at the start, the driver with lane_from_ego the lane the ego is in."""
+    env = gym.make("multilane-v0", config={**CONFIG, "reference_redraw_rate": 0.0})
+    held = make_scripted_driver("idm", env)
+    synced = make_scripted_driver("idm", env, lane_from_ego=True)
+    env.reset(seed=3)
+    e = env.unwrapped
+    for _ in range(5):
+        held(), synced()
+        env.step(np.zeros(2, dtype=np.float32))
+    start = e.geometry.ego_lane_of(e.state[1])
+    other = 1 if start == 0 else start - 1
+    x, _, phi, u, v, w = e.state
+    e.state = (x, e.geometry.lane_centre(other), phi, u, v, w)  # where the learner's lane change took it
+    held(), synced()
+    assert (held.lane, synced.lane) == (start, other)
+    fresh = make_scripted_driver("idm", env)  # a driver that starts here holds the ego's lane too
+    fresh()
+    assert fresh.lane == other
+    assert synced.last["acceleration"] == fresh.last["acceleration"]

@@ -132,6 +132,8 @@ class IDMDriver:
     :param k_w: yaw-rate feedback gain [rad / (rad/s)].
     :param follow_reference: move to ``env.unwrapped.ref_lane`` when that lane is clear.
     :param junction_yielding: rule 4 on (False: an ablation that only follows leaders).
+    :param lane_from_ego: hold the lane the ego is in at every call, instead of the lane the
+        driver chose (for labelling states another policy drove, where the two part ways).
     """
 
     def __init__(
@@ -156,6 +158,7 @@ class IDMDriver:
         k_w: float = 0.02,
         follow_reference: bool = False,
         junction_yielding: bool = True,
+        lane_from_ego: bool = False,
     ) -> None:
         self.env = env
         self.time_gap = float(time_gap)
@@ -177,6 +180,7 @@ class IDMDriver:
         self.k_w = float(k_w)
         self.follow_reference = bool(follow_reference)
         self.junction_yielding = bool(junction_yielding)
+        self.lane_from_ego = bool(lane_from_ego)
         self.reset()
 
     # ------------------------------------------------------------------ episode state
@@ -215,6 +219,8 @@ class IDMDriver:
         if self._lane is None or e.steps == 0 or id(e.traffic) != self._traffic_id:
             self.reset()
             self._traffic_id = id(e.traffic)
+            self._lane = e.geometry.ego_lane_of(e.state[1])
+        elif self.lane_from_ego:
             self._lane = e.geometry.ego_lane_of(e.state[1])
 
     # ------------------------------------------------------------------ action

@@ -303,6 +303,14 @@ def build_parser() -> argparse.ArgumentParser:
         "the cloning set R times (beyond DAgger; 1: every label once) (default: %(default)s)",
     )
     parser.add_argument(
+        "--label-lane",
+        choices=("held", "ego"),
+        default="held",
+        help="with --driver-labels: the lane the labelling driver's rules read, the lane it chose itself "
+        "(held) or the lane the learner's ego is in at each label (ego; the driver's lane_from_ego) "
+        "(default: %(default)s)",
+    )
+    parser.add_argument(
         "--demonstration-driver",
         default="idm",
         help="the scripted driver of --demonstrations (sb3_dsach.envs.scripted) (default: %(default)s)",
@@ -523,6 +531,9 @@ def train(
         raise ValueError(f"--brake-label-repeat must be >= 1, got {brake_repeat}")
     if brake_repeat > 1 and not driver_labels:
         raise ValueError(f"--brake-label-repeat {brake_repeat} repeats driver labels: pass --driver-labels K")
+    label_lane = getattr(args, "label_lane", "held")
+    if label_lane != "held" and not driver_labels:
+        raise ValueError(f"--label-lane {label_lane} sets the labelling driver's lane: pass --driver-labels K")
     init_model = getattr(args, "init_model", None)
     if init_model is not None and not Path(init_model).is_file():
         raise FileNotFoundError(f"--init-model {init_model!r} is not a file")
@@ -657,11 +668,17 @@ def train(
         from sb3_dsach.workflow.demonstrations import DriverLabelCallback
 
         own_callbacks.append(
-            DriverLabelCallback(every=driver_labels, driver=args.demonstration_driver, brake_repeat=brake_repeat)
+            DriverLabelCallback(
+                every=driver_labels,
+                driver=args.demonstration_driver,
+                driver_kwargs={"lane_from_ego": getattr(args, "label_lane", "held") == "ego"},
+                brake_repeat=brake_repeat,
+            )
         )
         print(
             f"[train] the scripted {args.demonstration_driver!r} driver labels the learner's states every {driver_labels} env steps"
             + (f" (braking labels {brake_repeat} times)" if brake_repeat > 1 else "")
+            + (" in the lane the ego is in" if getattr(args, "label_lane", "held") == "ego" else "")
         )
 
     remaining = setup.n_timesteps - model.num_timesteps
