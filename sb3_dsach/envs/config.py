@@ -363,7 +363,7 @@ def validate_config(config: dict[str, Any]) -> None:
     if cw["rho_yd"] > 0 and cw["s_yd"] == 0 and not cw["b_yd"] < cw["b_ego"]:
         raise ValueError(
             f"config['cost_weights']['b_yd'] = {cw['b_yd']!r} must be below b_ego = {cw['b_ego']!r} "
-            "when rho_yd > 0 (c_yield grows from b_yd to b_ego)"
+            "when rho_yd > 0 and s_yd = 0 (the first form of c_yield grows from b_yd to b_ego)"
         )
     _number(config, "braking_threshold")
     _positive(config, "braking_gap", strict=False)
