@@ -86,6 +86,10 @@ MODELS = [
     _run_row(f"17: as 16 on a junction-dense training scene (3 junctions, crossing flows 400-1200), seed {seed}", D / f"jd3_seed{seed}") for seed in (2, 3)
 ] + [
     _run_row(f"17: as 16 with the junction cost c_yield (rho_yd 30), seed {seed}", D / f"yd_seed{seed}") for seed in (2, 3)
+] + [
+    _run_row(f"18: as 16 with c_yield's second form (rho_yd 30, s_yd 2), seed {seed}", D / f"yv2_seed{seed}") for seed in (2, 3)
+] + [
+    _run_row(f"18: as 16 with the driver's labels in the ego's lane (--label-lane ego), seed {seed}", D / f"ll_seed{seed}") for seed in (2, 3)
 ]  # fmt: skip
 
 
