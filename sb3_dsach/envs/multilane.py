@@ -238,7 +238,6 @@ class MultiLaneEnv(AbstractEnv):
             cw["s_yd"] > 0.0
             and d_entry <= YIELD_STOP_MARGIN
             and (d_entry <= 0.0 or u >= 0.3)
-            and bool(occ["c_in"].size)
             and yield_clash(occ, front, rear, u, self.v_ref, AX_MAX, 0.5 * AX_MAX, time_margin=0.0)
         )
         return yield_charge(need, committed, cw["rho_yd"], cw["b_yd"], cw["b_ego"], cw["s_yd"])

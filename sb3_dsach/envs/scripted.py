@@ -219,8 +219,7 @@ class IDMDriver:
         if self._lane is None or e.steps == 0 or id(e.traffic) != self._traffic_id:
             self.reset()
             self._traffic_id = id(e.traffic)
-            self._lane = e.geometry.ego_lane_of(e.state[1])
-        elif self.lane_from_ego:
+        if self._lane is None or self.lane_from_ego:
             self._lane = e.geometry.ego_lane_of(e.state[1])
 
     # ------------------------------------------------------------------ action

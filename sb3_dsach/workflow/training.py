@@ -671,14 +671,14 @@ def train(
             DriverLabelCallback(
                 every=driver_labels,
                 driver=args.demonstration_driver,
-                driver_kwargs={"lane_from_ego": getattr(args, "label_lane", "held") == "ego"},
+                driver_kwargs={"lane_from_ego": label_lane == "ego"},
                 brake_repeat=brake_repeat,
             )
         )
         print(
             f"[train] the scripted {args.demonstration_driver!r} driver labels the learner's states every {driver_labels} env steps"
             + (f" (braking labels {brake_repeat} times)" if brake_repeat > 1 else "")
-            + (" in the lane the ego is in" if getattr(args, "label_lane", "held") == "ego" else "")
+            + (" in the lane the ego is in" if label_lane == "ego" else "")
         )
 
     remaining = setup.n_timesteps - model.num_timesteps
