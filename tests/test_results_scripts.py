@@ -56,6 +56,26 @@ def test_precrash_summary_reads_preferences_and_gradients():
     assert pc.summarise(s, threshold=1.0)["Qc_over_budget"] == 0.5
 
 
+def test_precrash_step_rows_list_each_step_before_the_crash():
+    pc = _load("precrash_critics")
+    grid = pc.GRID
+    s = {
+        "a0": np.array([0.5, -0.5]),
+        "q_r": np.stack([grid, -grid]),
+        "d_r": np.array([1.0, -1.0]),
+        "q_c": np.stack([1.0 + 0.1 * grid, 0.2 - 0.1 * grid]),
+        "d_c": np.array([0.1, -0.1]),
+    }
+    rows = pc.step_rows(s, [{"speed": 7.0}, {"speed": 6.5}], threshold=0.5)
+    assert [r["ttc"] for r in rows] == [2, 1]  # oldest first, steps to the crash
+    assert rows[0]["Qr_prefers"] == 1.0 and rows[1]["Qr_prefers"] == -1.0
+    assert rows[0]["Qc_prefers"] == -1.0 and rows[1]["Qc_prefers"] == 1.0
+    assert rows[0]["Qc"] == pytest.approx(1.05) and rows[0]["over_budget"] is True  # a0 0.5: grid 0.5
+    assert rows[1]["Qc"] == pytest.approx(0.25) and rows[1]["over_budget"] is False
+    assert rows[1]["speed"] == 6.5 and rows[0]["Qc_spread"] == pytest.approx(0.2)
+    assert "over_budget" not in pc.step_rows(s, [{"speed": 7.0}, {"speed": 6.5}], threshold=None)[0]
+
+
 def test_preexit_summary_reads_budget_and_steering():
     pe = _load("preexit_critics")
     s = {

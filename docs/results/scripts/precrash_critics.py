@@ -1,6 +1,7 @@
 """Do the critics know that braking would have avoided the crash? Their action values before each collision.
 
     python docs/results/scripts/precrash_critics.py MODEL.zip [--episodes 50] [--seed-base 11000000] [--long-route] [--out FILE.json]
+    python docs/results/scripts/precrash_critics.py MODEL.zip --seeds 11000011 11000014 --long-route --per-step
 
 Replays the evaluation (deterministic policy, reference selection as ``evaluate``: the same
 episodes as its steps.csv). For the ``--window`` (50, 5 s) steps before every collision, and for
@@ -21,6 +22,8 @@ commanded acceleration, ``a[0]`` in ``[-1, 1]``) replaced by each value of a gri
 A critic "says brake" at a state when its preferred ``a[0]`` is below the policy's and its
 gradient points down (``dQ_r/da0 < 0`` or ``dQ_c/da0 > 0``). Prints a summary per time to
 collision (1-10, 11-20, 21-30, 31-50 steps) and for the baseline states, and writes it as JSON.
+``--seeds`` scores those scenarios instead of the first ``--episodes``; ``--per-step`` adds, per
+crash, one row per step of its window (:func:`step_rows`).
 """
 
 import argparse
@@ -95,6 +98,35 @@ def summarise(s: dict[str, np.ndarray], threshold: float | None = None) -> dict[
     return row
 
 
+def step_rows(s: dict[str, np.ndarray], records: list[dict], threshold: float | None) -> list[dict]:
+    """One row per scored step of one crash, oldest first: steps to the crash, speed, the policy's
+    a0, the a0 each critic prefers, the action gradients, and Q_c at the policy's a0 (over budget?)."""
+    n = len(records)
+    a0 = s["a0"]
+    own = np.abs(GRID[None, :] - a0[:, None]).argmin(1)
+    rows = []
+    for t in range(n):
+        row = {
+            "ttc": n - t,
+            "speed": round(float(records[t].get("speed", float("nan"))), 2),
+            "a0": round(float(a0[t]), 2),
+            "Qr_prefers": float(GRID[np.argmax(s["q_r"][t])]),
+            "dQr_da0": round(float(s["d_r"][t]), 3),
+        }
+        if "q_c" in s:
+            q_own = float(s["q_c"][t, own[t]])
+            row.update({
+                "Qc": round(q_own, 3),
+                "Qc_prefers": float(GRID[np.argmin(s["q_c"][t])]),
+                "Qc_spread": round(float(s["q_c"][t].max() - s["q_c"][t].min()), 3),
+                "dQc_da0": round(float(s["d_c"][t]), 3),
+            })  # fmt: skip
+            if threshold is not None and np.isfinite(threshold):
+                row["over_budget"] = bool(q_own > threshold)
+        rows.append(row)
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("model")
@@ -105,6 +137,8 @@ def main() -> None:
         "--baseline-every", type=int, default=25, help="every k-th ordinary step is a baseline state"
     )
     parser.add_argument("--long-route", action="store_true", help="the 12 km routes of evaluate --long-route")
+    parser.add_argument("--seeds", type=int, nargs="+", default=None, help="these scenario seeds instead of --episodes")
+    parser.add_argument("--per-step", action="store_true", help="also list the last --window steps of each crash")
     parser.add_argument("--out", default=None, help="write the summary here (JSON)")
     args = parser.parse_args()
     model = load_model(args.model)
@@ -112,10 +146,16 @@ def main() -> None:
     env = make_env("multilane-v0", evaluation_config(long_route=args.long_route), agent=model)
     crash_obs, crash_act, crash_ttc, base_obs, base_act = [], [], [], [], []
     crashes = 0
-    for records, seen in recorded_episodes(model, env, held_out_seeds(args.episodes, args.seed_base)):
+    seeds = args.seeds if args.seeds else held_out_seeds(args.episodes, args.seed_base)
+    per_step: dict[str, list[dict]] = {}
+    for seed, (records, seen) in zip(seeds, recorded_episodes(model, env, seeds)):
         n = len(seen)
         crashed = bool(records[-1]["crashed"])
         crashes += crashed
+        if crashed and args.per_step:
+            last = seen[-args.window :]
+            s = score(model, np.stack([o for o, _ in last]), np.stack([a for _, a in last]))
+            per_step[str(seed)] = step_rows(s, records[-len(last) :], threshold)
         first_window = n - args.window if crashed else n
         for t, (o, a) in enumerate(seen):
             if t >= first_window:
@@ -131,6 +171,8 @@ def main() -> None:
         "long_route": args.long_route,
         "collisions": crashes,
     }
+    if args.seeds:
+        summary["seeds"] = list(args.seeds)
     if crash_obs:
         s = score(model, np.stack(crash_obs), np.stack(crash_act))
         ttc = np.array(crash_ttc)
@@ -140,6 +182,8 @@ def main() -> None:
                 summary[band] = summarise({key: value[sel] for key, value in s.items()}, threshold)
     if base_obs:
         summary["baseline"] = summarise(score(model, np.stack(base_obs), np.stack(base_act)), threshold)
+    if per_step:
+        summary["per_step"] = per_step
     text = json.dumps(summary, indent=1)
     print(text)
     if args.out:
