@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import sb3_dsach  # noqa: F401  (registers multilane-v0)
-from sb3_dsach.envs.conflicts import yield_charge, yield_clash, yield_need
+from sb3_dsach.envs.conflicts import passage_clashes, yield_charge, yield_clash, yield_need
 from sb3_dsach.envs.scripted import make_scripted_driver
 
 
@@ -103,6 +103,23 @@ def test_yield_clash_and_the_two_forms_of_the_charge():
     assert yield_charge(1.5, False, 30.0, 0.6, 1.5, 2.0) < yield_charge(4.0, False, 30.0, 0.6, 1.5, 2.0) < 30.0
     assert yield_charge(0.5, False, 30.0, 0.6, 1.5, 2.0) == 0.0
     assert yield_charge(0.0, True, 30.0, 0.6, 1.5, 2.0) == 30.0
+
+
+def test_passage_clashes_per_vehicle_with_the_egos_times():
+    """The test the driver's rule 4 and yield_clash share: per vehicle, with the ego's times."""
+    # the ego (front 30 m, rear 25.2 m, 8 m/s = v_max) covers [50, 55] from 2.5 s to 3.725 s and
+    # [40, 44] from 1.25 s to 2.35 s; vehicle 0 clashes within the margin only, vehicle 1 always
+    occ = _occupancy([1.0, 1.5], [2.0, 2.0], [50.0, 40.0], [55.0, 44.0])
+    clash, t_in, t_out = passage_clashes(occ, 30.0, 25.2, 8.0, 8.0, 0.8, 0.4, time_margin=1.0)
+    np.testing.assert_allclose(t_in, [2.5, 1.25])
+    np.testing.assert_allclose(t_out, [29.8 / 8.0, 18.8 / 8.0])
+    assert clash.tolist() == [True, True]
+    assert passage_clashes(occ, 30.0, 25.2, 8.0, 8.0, 0.8, 0.4, time_margin=0.0)[0].tolist() == [False, True]
+    # yield_clash is "any vehicle", with the speed capped at max(v_ref, 1)
+    assert yield_clash(occ, 30.0, 25.2, 8.0, 8.0, 0.8, 0.4, time_margin=0.0)
+    assert not yield_clash(_occupancy([1.0], [2.0], [50.0], [55.0]), 30.0, 25.2, 8.0, 8.0, 0.8, 0.4, time_margin=0.0)
+    empty = passage_clashes(_occupancy([], [], [], []), 30.0, 25.2, 8.0, 8.0, 0.8, 0.4)
+    assert [a.size for a in empty] == [0, 0, 0]
 
 
 def test_the_second_form_charges_the_committed_agent_up_to_its_collision():

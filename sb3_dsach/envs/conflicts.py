@@ -35,6 +35,7 @@ __all__ = [
     "crossing_occupancy",
     "ego_path",
     "next_conflict",
+    "passage_clashes",
     "travel_time",
     "YIELD_STOP_MARGIN",
     "yield_charge",
@@ -222,18 +223,38 @@ def yield_clash(
 ) -> bool:
     """Whether the ego's passage through a conflict area overlaps a committed crossing vehicle's.
 
-    The test of :func:`yield_need`: for each vehicle of ``occupancy`` the ego covers its x range
-    (``x_lo`` .. ``x_hi``) from ``t_e_in`` (its front reaching ``x_lo`` at ``a_enter``; 0 once
-    there) to ``t_e_out`` (its rear leaving ``x_hi`` at ``a_leave``), both up to ``v_ref``; a clash
-    is ``c_in < t_e_out + time_margin`` and ``c_out > t_e_in - time_margin``.
+    The test of :func:`yield_need`: :func:`passage_clashes` for any vehicle of ``occupancy``, the
+    ego's speed capped at ``max(v_ref, 1)``.
     """
-    v_max = max(v_ref, 1.0)
-    for c_in, c_out, x_lo, x_hi in zip(occupancy["c_in"], occupancy["c_out"], occupancy["x_lo"], occupancy["x_hi"]):
-        t_e_in = travel_time(float(x_lo) - front, u, a_enter, v_max)
-        t_e_out = travel_time(float(x_hi) - rear, u, a_leave, v_max)
-        if c_in < t_e_out + time_margin and c_out > t_e_in - time_margin:
-            return True
-    return False
+    if not occupancy["c_in"].size:
+        return False
+    clash, _, _ = passage_clashes(occupancy, front, rear, u, max(v_ref, 1.0), a_enter, a_leave, time_margin)
+    return bool(clash.any())
+
+
+def passage_clashes(
+    occupancy: dict[str, np.ndarray],
+    front: float,
+    rear: float,
+    u: float,
+    v_max: float,
+    a_enter: float,
+    a_leave: float,
+    time_margin: float = 1.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per vehicle of ``occupancy``: does the ego's passage of its x range overlap its occupation?
+
+    The ego covers the vehicle's x range (``x_lo`` .. ``x_hi``) from ``t_e_in`` (its front reaching
+    ``x_lo`` at ``a_enter``; 0 once there) to ``t_e_out`` (its rear leaving ``x_hi`` at
+    ``a_leave``), both up to ``v_max``; a clash is ``c_in < t_e_out + time_margin`` and ``c_out >
+    t_e_in - time_margin``. The rule-based driver's rule 4 and :func:`yield_clash` share it.
+
+    :return: ``clash`` (bool), ``t_e_in``, ``t_e_out`` [s], one entry per vehicle
+    """
+    t_in = np.array([travel_time(float(a) - front, u, a_enter, v_max) for a in occupancy["x_lo"]], dtype=float)
+    t_out = np.array([travel_time(float(b) - rear, u, a_leave, v_max) for b in occupancy["x_hi"]], dtype=float)
+    clash = (occupancy["c_in"] < t_out + time_margin) & (occupancy["c_out"] > t_in - time_margin)
+    return clash, t_in, t_out
 
 
 def yield_charge(need: float, committed_clash: bool, rho: float, b_yd: float, b_ego: float, s_yd: float) -> float:

@@ -73,7 +73,7 @@ from typing import Any
 
 import numpy as np
 
-from sb3_dsach.envs.conflicts import crossing_occupancy, ego_path, travel_time
+from sb3_dsach.envs.conflicts import crossing_occupancy, ego_path, passage_clashes, travel_time
 from sb3_dsach.envs.dynamics import AX_MAX, AX_MIN, DELTA_AX_MAX, DELTA_STEER_MAX, STEER_MAX
 from sb3_dsach.envs.traffic import DIR, LEN, WID, V, X, Y
 
@@ -385,9 +385,7 @@ class IDMDriver:
             if d_stop <= 0.0 or not self.junction_yielding:
                 continue  # committed: inside the area or too close to stop before it
             # the ego's occupation of each pair conflict area, with margins
-            t_in = np.array([travel_time(float(a) - front, u, AX_MAX, v_cruise) for a in ct["x_lo"]])
-            t_out = np.array([travel_time(float(b) - rear, u, 0.5 * AX_MAX, v_cruise) for b in ct["x_hi"]])
-            clash = (ct["c_in"] < t_out + self.time_margin) & (ct["c_out"] > t_in - self.time_margin)
+            clash, t_in, t_out = passage_clashes(ct, front, rear, u, v_cruise, AX_MAX, 0.5 * AX_MAX, self.time_margin)
             conflict = bool(clash.any())
             if conflict:
                 k = int(np.argmax(clash))
