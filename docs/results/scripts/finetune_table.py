@@ -90,6 +90,8 @@ MODELS = [
     _run_row(f"18: as 16 with c_yield's second form (rho_yd 30, s_yd 2), seed {seed}", D / f"yv2_seed{seed}") for seed in (2, 3)
 ] + [
     _run_row(f"18: as 16 with the driver's labels in the ego's lane (--label-lane ego), seed {seed}", D / f"ll_seed{seed}") for seed in (2, 3)
+] + [
+    _run_row(f"19: as 16 with cost_budget 0.4, from the exported shipped agent, seed {seed}", D / f"b04_seed{seed}") for seed in (2, 3)
 ]  # fmt: skip
 
 
