@@ -161,6 +161,7 @@ def test_nan_action_raises_and_out_of_range_is_clipped():
         ({"cost_weights": {"d_sg": -1.0}}, "d_sg"),
         ({"cost_weights": {"d_side_window": -2.0}}, "d_side_window"),
         ({"cost_weights": {"rho_rt": float("nan")}}, "rho_rt"),
+        ({"cost_weights": {"path_footprint": 0.5}}, "path_footprint"),
     ],
 )
 def test_config_validation(bad, match):

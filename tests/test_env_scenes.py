@@ -7,8 +7,16 @@ import numpy as np
 import pytest
 
 import sb3_dsach  # noqa: F401  (registers multilane-v0)
+from sb3_dsach.envs.config import COST_WEIGHTS
 from sb3_dsach.envs.observation import BLOCKS
-from sb3_dsach.envs.rewards import cost_terms, huber, rectangles_overlap, reward_terms, safe_gap
+from sb3_dsach.envs.rewards import (
+    cost_terms,
+    footprint_extents,
+    huber,
+    rectangles_overlap,
+    reward_terms,
+    safe_gap,
+)
 
 W = 3.75
 LANE1_Y = -1.5 * W  # centre of the middle lane of the ego's direction
@@ -387,3 +395,63 @@ def test_leader_always_observed_in_a_full_episode():
             x_e = (xs[k] - x) * c + (ys[k] - y) * s
             assert np.min(np.abs(seen[:, 0] - x_e)) < 1e-3, f"seed {seed} step {steps}: leader missing"
     assert with_leader > 100  # the check ran on many steps
+
+
+def test_path_footprint_sees_a_crossing_car_whose_nose_is_in_the_lane():
+    """A standing crossing car 15 m ahead, its centre d m beside the ego's axis: the paper's centre
+    test (|y| <= d_side 1.8) misses it for d > 1.8; the footprint test counts it while its 4.8 m
+    length reaches within 0.8 m of the axis (d <= 3.2), and not beyond."""
+    found = {}
+    for footprint in (0.0, 1.0):
+        cw = {"rho_sg": 60.0, "d_sg": 30.0, "path_footprint": footprint}
+        e = gym.make(
+            "multilane-v0", config={"junctions": 1, "junction_angle_range": [90.0, 90.0], "cost_weights": cw}
+        ).unwrapped
+        e.reset(seed=1)
+        jx = e.geometry.junctions[0].x
+        for d in (1.0, 2.5, 3.0, 3.6):
+            _, info = e.place_scene(
+                ego={"x": jx - 15.0, "y": LANE1_Y, "u": 7.0},
+                crossing=[{"junction": 0, "lane": 0, "s": LANE1_Y + d}],
+            )
+            assert not info["crashed"]
+            found[footprint, d] = info["cost_terms"]
+    # in the lane both count it; the footprint measures the gap to its side (half width 0.95 m),
+    # the paper's test to its half length (2.4 m) as if it were aligned
+    assert found[0.0, 1.0]["c_safe_gap"] > 0.0 and found[1.0, 1.0]["c_safe_gap"] > 0.0
+    assert 0.0 < found[1.0, 1.0]["c_front"] < found[0.0, 1.0]["c_front"]
+    for d in (2.5, 3.0):  # the nose in the ego's lane, the centre beyond d_side
+        assert found[0.0, d]["c_safe_gap"] == 0.0 and found[0.0, d]["c_front"] == 0.0
+        assert found[1.0, d]["c_safe_gap"] > 10.0 and found[1.0, d]["c_front"] > 0.0
+    assert found[1.0, 3.6]["c_safe_gap"] == 0.0  # 1.2 m from the axis: beside the ego's path
+
+
+def test_footprint_extents_of_aligned_and_crossing_rectangles():
+    lengths, widths, headings = np.array([4.8, 4.8, 4.0]), np.array([2.0, 2.0, 2.0]), np.array([0.0, math.pi / 2, math.pi / 4])
+    e_x, e_y = footprint_extents(lengths, widths, headings)
+    np.testing.assert_allclose(e_x, [2.4, 1.0, 0.5 * 6.0 / math.sqrt(2.0)], atol=1e-12)
+    np.testing.assert_allclose(e_y, [1.0, 2.4, 0.5 * 6.0 / math.sqrt(2.0)], atol=1e-12)
+    # aligned with the ego and as wide as it: the paper's test, bit for bit
+    cw = {**COST_WEIGHTS, "rho_sg": 60.0, "d_sg": 30.0}
+    x, length, width, v = np.array([10.0]), np.array([4.8]), np.array([2.0]), np.array([0.0])
+    for y in (0.5, 1.7, 1.9):
+        args = (x, np.array([y]), length, width, 4.8, 2.0, 7.0, 5.0, 5.0, cw)
+        assert cost_terms(*args, v_along=v, look_ahead=80.0) == cost_terms(
+            *args, v_along=v, look_ahead=80.0, h_rel=np.array([0.0])
+        )
+
+
+def test_path_footprint_is_refused_where_it_is_not_computed():
+    from sb3_dsach import MultiLaneVecEnv
+    from sb3_dsach.envs.relabel import safe_gap_cost_from_observations
+    from sb3_dsach.workflow.training import TrainingSetup, resolve_vec_env
+
+    cfg = {"cost_weights": {"path_footprint": 1.0}}
+    with pytest.raises(ValueError, match=r"'path_footprint'\] = 1: the footprint test is computed by the single-scene"):
+        MultiLaneVecEnv(2, config=cfg)
+    setup = TrainingSetup(1000, 20, None, {"config": cfg})
+    assert resolve_vec_env("auto", "multilane-v0", setup) == "dummy"
+    env = gym.make("multilane-v0", config=cfg).unwrapped
+    obs, _ = env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"'path_footprint'\] = 1: the relabelling reads the vehicles' centres"):
+        safe_gap_cost_from_observations(obs[None], env.config)

@@ -72,6 +72,7 @@ COST_WEIGHTS: dict[str, float] = {
     "rho_yd": 0.0,  # c_yield weight: running a junction a committed crossing vehicle will occupy (not in the paper; 0: off)
     "b_yd": 0.6,  # [m/s^2] c_yield: the deceleration a timely yield needs at most (cost from there to b_ego)
     "s_yd": 0.0,  # [m/s^2] c_yield form: 0 the first (clipped at b_ego); > 0 the second, rho_yd tanh((need - b_yd) / s_yd)
+    "path_footprint": 0.0,  # 1: the front area / lane band test the vehicles' footprints, not centres (not in the paper; 0: off)
     "v_eps": 1.0,
     "collision_penalty": 100.0,
     "out_of_area_penalty": 400.0,
@@ -360,6 +361,8 @@ def validate_config(config: dict[str, Any]) -> None:
                 f"config['cost_weights'][{name!r}] must be > 0, got {config['cost_weights'][name]!r}"
             )
     cw = config["cost_weights"]
+    if cw["path_footprint"] not in (0, 1):
+        raise ValueError(f"config['cost_weights']['path_footprint'] must be 0 or 1, got {cw['path_footprint']!r}")
     if cw["rho_yd"] > 0 and cw["s_yd"] == 0 and not cw["b_yd"] < cw["b_ego"]:
         raise ValueError(
             f"config['cost_weights']['b_yd'] = {cw['b_yd']!r} must be below b_ego = {cw['b_ego']!r} "

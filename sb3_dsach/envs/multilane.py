@@ -283,6 +283,7 @@ class MultiLaneEnv(AbstractEnv):
         cterms = cost_terms(
             x_e, y_e, ls, ws, self._ego_length, self._ego_width, u, d_left, d_right, self._cw,
             side=side, rear=rear, v_along=vs * np.cos(h_rel), look_ahead=self._perception,
+            h_rel=h_rel if self._cw["path_footprint"] else None,
         )
         front_gap = cterms.pop("front_gap")
         ego_front, ego_rear = x + 0.5 * self._ego_length, x - 0.5 * self._ego_length

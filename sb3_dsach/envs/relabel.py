@@ -40,6 +40,11 @@ def safe_gap_cost_from_observations(obs: np.ndarray, config: Mapping[str, Any]) 
     if obs.shape[-1] not in (OBS_SIZE, observation_size(True)):
         raise ValueError(f"observations must have 93 (or 98) entries in the last axis, got shape {obs.shape}")
     cw = config["cost_weights"]
+    if cw.get("path_footprint", 0.0):
+        raise ValueError(
+            "config['cost_weights']['path_footprint'] = 1: the relabelling reads the vehicles' centres "
+            "(the paper's lane band) and cannot apply the footprint test"
+        )
     raw = obs[..., :OBS_SIZE] / observation_scale_vector(config["observation_scales"])
     v_x = raw[..., BLOCKS["o_ego"], None]
     sur = raw[..., BLOCKS["o_sur"] : OBS_SIZE].reshape(*raw.shape[:-1], N_SURROUNDING, SUR_FEATURES)

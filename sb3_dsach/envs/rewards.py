@@ -38,6 +38,13 @@ Cost (per step, >= 0): positions of the other vehicles in the ego frame, bumper 
   leader that brakes at ``b_lead`` when the ego brakes at ``b_ego`` after ``t_sg``. The ego brakes
   at most 1.5 m/s^2 and traffic at up to 4-6 m/s^2, so a time headway that ``c_front`` finds
   free (2 s) is not safe behind a leader that stops. A driver that keeps the gap pays 0.
+- The front area and the lane band test a vehicle's centre, ``|y| <= d_side``, as the paper
+  does; a crossing vehicle (heading across the road) whose nose stands in the ego's path with
+  its centre beyond ``d_side`` then costs nothing until the collision. ``path_footprint`` = 1
+  (not in the paper; 0: off) tests its footprint instead: ``|y| - e_y + W_ego / 2 <= d_side``
+  and ``gap_x = max(|x| - L_ego / 2 - e_x, 0)``, with ``e_x``, ``e_y`` the rectangle's half
+  extents along the ego's axes (:func:`footprint_extents`); for a vehicle aligned with the ego
+  and as wide as it, the same test as the paper's.
   ``c_safe_gap`` is not in the paper and is off by default (``rho_sg`` = 0).
 - ``g_b = max(min(d_left, d_right) - W_ego / 2, 0)`` is the clearance between the ego's
   body and the nearer road edge (the centre line or the right edge): a centred ego in any
@@ -93,6 +100,13 @@ def reward_terms(
     }
 
 
+def footprint_extents(length: np.ndarray, width: np.ndarray, h_rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Half extents along the ego's x and y of rectangles ``length`` x ``width`` at headings ``h_rel``
+    (ego frame): ``e_x = (L |cos h| + W |sin h|) / 2``, ``e_y = (L |sin h| + W |cos h|) / 2``."""
+    c, s = np.abs(np.cos(h_rel)), np.abs(np.sin(h_rel))
+    return 0.5 * (length * c + width * s), 0.5 * (length * s + width * c)
+
+
 def safe_gap(v_x: float | np.ndarray, v_lead: np.ndarray, weights: Mapping[str, float]) -> np.ndarray:
     """``d_safe = v t_sg + v^2 / (2 b_ego) - v_l^2 / (2 b_lead) + s_sg`` (``v``, ``v_l`` clipped at 0):
     the bumper gap in which the ego, braking at ``b_ego`` after ``t_sg``, stops behind a leader
@@ -123,6 +137,7 @@ def cost_terms(
     rear: np.ndarray | None = None,
     v_along: np.ndarray | None = None,
     look_ahead: float = 0.0,
+    h_rel: np.ndarray | None = None,
 ) -> dict[str, float]:
     """Safety cost terms (without the collision / out-of-area penalties).
 
@@ -130,7 +145,10 @@ def cost_terms(
     lane); None: every vehicle may. ``rear`` marks the same-direction vehicles in the
     ego's lane behind it; ``v_along`` are the speeds of all vehicles along the ego's heading;
     None: no ``c_rear``, ``c_approach`` and ``c_safe_gap``. ``look_ahead`` is how far ahead
-    ``c_safe_gap`` looks (the env passes its ``perception_distance``).
+    ``c_safe_gap`` looks (the env passes its ``perception_distance``). ``h_rel``, the vehicles'
+    headings in the ego frame, switches on the footprint test of the front area and the lane
+    band (:func:`footprint_extents`; the env passes them when ``path_footprint`` is 1); None: the
+    paper's test on the vehicles' centres.
 
     Returns ``c_front``, ``c_space_front``, ``c_space_side``, ``c_space`` (their sum),
     ``c_rear``, ``c_approach``, ``c_safe_gap``, ``c_b`` and ``front_gap`` (smallest front bumper gap in the front
@@ -140,8 +158,14 @@ def cost_terms(
     front_gap = math.inf
     if x_e.size:
         half_l = 0.5 * (ego_length + length)
-        gap_x = np.maximum(np.abs(x_e) - half_l, 0.0)
-        front = (x_e >= 0.0) & (x_e <= weights["d_front"]) & (np.abs(y_e) <= weights["d_side"])
+        if h_rel is None:
+            gap_x = np.maximum(np.abs(x_e) - half_l, 0.0)
+            y_band = np.abs(y_e)
+        else:
+            e_x, e_y = footprint_extents(length, width, h_rel)
+            gap_x = np.maximum(np.abs(x_e) - (0.5 * ego_length + e_x), 0.0)
+            y_band = np.abs(y_e) - e_y + 0.5 * ego_width  # = |y_e| for an aligned vehicle of the ego's width
+        front = (x_e >= 0.0) & (x_e <= weights["d_front"]) & (y_band <= weights["d_side"])
         if _any(front):
             front_gap = float(gap_x[front].min())
             v = max(v_x, weights["v_eps"])
@@ -155,7 +179,7 @@ def cost_terms(
                     ttc_f = float((gap_x[front][approaching] / closing[approaching]).min())
                     c_approach = weights["rho_at"] * (1.0 - math.tanh(ttc_f / weights["t_at"]))
         if v_along is not None and weights["rho_sg"] > 0.0:
-            lane_ahead = (x_e >= 0.0) & (x_e <= look_ahead) & (np.abs(y_e) <= weights["d_side"])
+            lane_ahead = (x_e >= 0.0) & (x_e <= look_ahead) & (y_band <= weights["d_side"])
             if _any(lane_ahead):
                 deficit = float((safe_gap(v_x, v_along[lane_ahead], weights) - gap_x[lane_ahead]).max())
                 c_safe_gap = weights["rho_sg"] * math.tanh(max(deficit, 0.0) / weights["d_sg"])

@@ -152,6 +152,11 @@ class MultiLaneVecEnv(VecEnv):
                 f"config['cost_weights']['rho_yd'] = {shell.config['cost_weights']['rho_yd']!r}: c_yield is "
                 "computed by the single-scene env only; use --vec-env dummy (SB3's DummyVecEnv of MultiLaneEnv)"
             )
+        if shell.config["cost_weights"]["path_footprint"]:
+            raise ValueError(
+                "config['cost_weights']['path_footprint'] = 1: the footprint test is computed by the "
+                "single-scene env only; use --vec-env dummy (SB3's DummyVecEnv of MultiLaneEnv)"
+            )
         self.render_mode = render_mode
         self.traffic: BatchedTraffic | None = None
         self._actions: np.ndarray | None = None

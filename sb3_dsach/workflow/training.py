@@ -375,7 +375,8 @@ def fit_init_observation(setup: TrainingSetup, env_id: str, init_model: str | os
 
 def resolve_vec_env(vec_env: str, env_id: str, setup: TrainingSetup) -> str:
     """``--vec-env auto`` -> ``batched`` for multilane-v0 with several scenes, no wrapper, no
-    conflict observation and no ``c_yield`` (which only the single-scene env computes), else ``dummy``."""
+    conflict observation, no ``c_yield`` and no ``path_footprint`` (which only the single-scene env
+    computes), else ``dummy``."""
     from sb3_dsach.envs.vec_env import MULTILANE_IDS
 
     is_multilane = env_id in MULTILANE_IDS
@@ -385,7 +386,9 @@ def resolve_vec_env(vec_env: str, env_id: str, setup: TrainingSetup) -> str:
         weights = config.get("cost_weights") or {}
         rho_yd = weights.get("rho_yd", 0.0) if isinstance(weights, dict) else 0.0
         c_yield = isinstance(rho_yd, (int, float)) and rho_yd > 0.0  # a bad value: the env's validation names it
-        conflict = bool(config.get("conflict_observation", False)) or c_yield
+        footprint = weights.get("path_footprint", 0.0) if isinstance(weights, dict) else 0.0
+        footprint = isinstance(footprint, (int, float)) and footprint > 0.0
+        conflict = bool(config.get("conflict_observation", False)) or c_yield or footprint
     if vec_env == "auto":
         batched = is_multilane and setup.n_envs > 1 and setup.env_wrapper is None and not conflict
         return "batched" if batched else "dummy"
