@@ -92,6 +92,10 @@ MODELS = [
     _run_row(f"18: as 16 with the driver's labels in the ego's lane (--label-lane ego), seed {seed}", D / f"ll_seed{seed}") for seed in (2, 3)
 ] + [
     _run_row(f"19: as 16 with cost_budget 0.4, from the exported shipped agent, seed {seed}", D / f"b04_seed{seed}") for seed in (2, 3)
+] + [
+    _run_row(f"19: as 16 from the exported shipped agent (the control of b04 and fp), seed {seed}", D / f"x07_seed{seed}") for seed in (2, 3)
+] + [
+    _run_row(f"19: as 16 from the exported shipped agent, lane band by footprint (path_footprint 1), seed {seed}", D / f"fp_seed{seed}") for seed in (2, 3)
 ]  # fmt: skip
 
 
