@@ -226,8 +226,6 @@ def yield_clash(
     The test of :func:`yield_need`: :func:`passage_clashes` for any vehicle of ``occupancy``, the
     ego's speed capped at ``max(v_ref, 1)``.
     """
-    if not occupancy["c_in"].size:
-        return False
     clash, _, _ = passage_clashes(occupancy, front, rear, u, max(v_ref, 1.0), a_enter, a_leave, time_margin)
     return bool(clash.any())
 

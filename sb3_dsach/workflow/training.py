@@ -381,16 +381,17 @@ def resolve_vec_env(vec_env: str, env_id: str, setup: TrainingSetup) -> str:
 
     is_multilane = env_id in MULTILANE_IDS
     config = (setup.env_kwargs or {}).get("config") or {}
-    conflict = False
+    single_scene_only = False
     if isinstance(config, dict):
         weights = config.get("cost_weights") or {}
-        rho_yd = weights.get("rho_yd", 0.0) if isinstance(weights, dict) else 0.0
-        c_yield = isinstance(rho_yd, (int, float)) and rho_yd > 0.0  # a bad value: the env's validation names it
-        footprint = weights.get("path_footprint", 0.0) if isinstance(weights, dict) else 0.0
-        footprint = isinstance(footprint, (int, float)) and footprint > 0.0
-        conflict = bool(config.get("conflict_observation", False)) or c_yield or footprint
+        weights = weights if isinstance(weights, dict) else {}
+        # c_yield and the footprint test are on for a number > 0 (a bad value: the env's validation names it)
+        on = [weights.get(k, 0.0) for k in ("rho_yd", "path_footprint")]
+        single_scene_only = bool(config.get("conflict_observation", False)) or any(
+            isinstance(v, (int, float)) and v > 0.0 for v in on
+        )
     if vec_env == "auto":
-        batched = is_multilane and setup.n_envs > 1 and setup.env_wrapper is None and not conflict
+        batched = is_multilane and setup.n_envs > 1 and setup.env_wrapper is None and not single_scene_only
         return "batched" if batched else "dummy"
     if vec_env == "batched":
         if not is_multilane:
