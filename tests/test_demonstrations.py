@@ -12,6 +12,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 import sb3_dsach  # noqa: F401  (registers multilane-v0)
 from sb3_dsach import DSACH
+from sb3_dsach.dsach.cloning import cloning_loss
 from sb3_dsach.envs.scripted import make_scripted_driver
 from sb3_dsach.replay.prioritized import HierarchicalPrioritizedReplayBuffer
 from sb3_dsach.workflow.demonstrations import (
@@ -349,3 +350,60 @@ def test_a_labelling_driver_with_lane_from_ego_reads_the_lane_the_ego_is_in():
     fresh()
     assert fresh.lane == other
     assert synced.last["acceleration"] == fresh.last["acceleration"]
+
+
+def test_the_cloning_loss_weighs_an_overshoot_by_its_entry():
+    mu = th.tensor([[0.5, -0.2], [-0.5, 0.3]])
+    target = th.tensor([[0.0, 0.0], [0.0, 0.0]])
+    plain = cloning_loss(mu, target)
+    assert plain == pytest.approx(float((mu - target).pow(2).sum(dim=-1).mean()))
+    # entry 0 overshoots in row 0 only (0.5 > 0), entry 1 in row 1 only (0.3 > 0)
+    weighted = cloning_loss(mu, target, th.tensor([4.0, 2.0]))
+    assert weighted == pytest.approx((4 * 0.25 + 0.04 + 0.25 + 2 * 0.09) / 2)
+    with pytest.raises(ValueError, match=r"overshoot_weight has shape \(3,\); the actions have 2 entries"):
+        cloning_loss(mu, target, th.ones(3))
+
+
+def test_an_overshoot_weight_fits_a_lower_expectile_of_the_labels():
+    # one state, labels -1 (brake) a third of the time and 0 otherwise: the plain fit is their mean
+    # -1/3; with weight k on overshoots it is -p k / (p k + 1 - p) = -2/3 for k = 4
+    target = th.tensor([[-1.0], [0.0], [0.0]])
+    for k, expected in ((1.0, -1.0 / 3.0), (4.0, -2.0 / 3.0)):
+        m = th.zeros(1, requires_grad=True)
+        optimiser = th.optim.SGD([m], lr=0.1)
+        for _ in range(500):
+            optimiser.zero_grad()
+            cloning_loss(m.expand(3, 1), target, th.tensor([k])).backward()
+            optimiser.step()
+        assert float(m.detach()) == pytest.approx(expected, abs=1e-4)
+
+
+def test_the_overshoot_weight_pulls_the_policy_below_the_labels():
+    def run(weight) -> float:
+        model = _model(2, cost_budget=0.7, cost_gradient_scope="state", demonstration_weight=50.0,
+                       demonstration_overshoot_weight=weight, policy_delay=1, actor_learning_rate=3e-3)  # fmt: skip
+        add_demonstrations(model, 200, env_kwargs={"config": CONFIG})
+        model.learn(600)
+        obs, act = model.demonstrations
+        with th.no_grad():
+            return float((model.actor(obs, deterministic=True) - act)[:, 0].mean())
+
+    plain, weighted = run(1.0), run([20.0, 1.0])
+    assert weighted < plain - 0.1  # below the driver's longitudinal labels on average (-0.21 against -0.05)
+
+
+def test_an_overshoot_weight_of_one_is_the_plain_cloning_term():
+    def run(weight) -> list[th.Tensor]:
+        model = _model(1, cost_budget=0.7, demonstration_weight=5.0, demonstration_overshoot_weight=weight)
+        add_demonstrations(model, 60, env_kwargs={"config": CONFIG})
+        model.learn(30)
+        return [p.detach().clone() for p in model.actor.parameters()]
+
+    for x, y in zip(run(1.0), run([1.0, 1.0])):
+        assert th.equal(x, y)
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, float("inf"), True, "4", [4.0], [4.0, 1.0, 1.0], [4.0, None]])
+def test_a_bad_overshoot_weight_is_refused(bad):
+    with pytest.raises(ValueError, match=r"demonstration_overshoot_weight must be a finite number > 0 or 2 of them"):
+        _model(1, demonstration_overshoot_weight=bad)

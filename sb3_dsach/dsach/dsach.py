@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -11,6 +12,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, ReplayB
 
 from sb3_dsach.dsac.cost_critics import CostCriticDSAC
 from sb3_dsach.dsac.policies import DSACHPolicy
+from sb3_dsach.dsach.cloning import cloning_loss
 from sb3_dsach.dsach.harmonic import solve_harmonic
 
 __all__ = ["COST_GRADIENT_SCOPES", "DSACH"]
@@ -83,6 +85,12 @@ class DSACH(CostCriticDSAC):
         ``demonstration_weight * grad mean ||mu(s_d) - a_d||^2`` over a batch of demonstrated
         states and actions to the harmonic direction (a behaviour-cloning term as DDPGfD's),
         where ``mu`` is the policy's deterministic action
+    :param demonstration_overshoot_weight: beyond the paper (default 1: the plain squared error):
+        in the cloning term, an error where ``mu`` is above the demonstrated action counts this
+        many times (one number for every action entry, or one per entry), so that the policy fits
+        a lower expectile of the demonstrated actions instead of their mean
+        (:func:`sb3_dsach.dsach.cloning.cloning_loss`). On multilane-v0, ``[k, 1]`` with ``k > 1``
+        weighs the longitudinal entry: the policy brakes where the driver might brake
     :param learning_rate: the critics' learning rate (default 3e-4, SB3 SAC's; paper: 1e-4)
     :param actor_learning_rate: the actor's learning rate (3e-4)
     :param alpha_learning_rate: the temperature's learning rate (3e-4)
@@ -104,6 +112,7 @@ class DSACH(CostCriticDSAC):
         normalize_cost_gradient: bool = False,
         cost_gradient_scope: str = "batch",
         demonstration_weight: float = 0.0,
+        demonstration_overshoot_weight: float | Sequence[float] = 1.0,
         learning_rate: float | Schedule = 3e-4,
         actor_learning_rate: float | Schedule = 3e-4,
         alpha_learning_rate: float | Schedule = 3e-4,
@@ -129,6 +138,7 @@ class DSACH(CostCriticDSAC):
         self.normalize_cost_gradient = normalize_cost_gradient
         self.cost_gradient_scope = cost_gradient_scope
         self.demonstration_weight = demonstration_weight
+        self.demonstration_overshoot_weight = demonstration_overshoot_weight
         #: demonstrated ``(observations, actions)`` of the behaviour-cloning term (not saved)
         self.demonstrations: tuple[th.Tensor, th.Tensor] | None = None
         self._demonstration_store: tuple[th.Tensor, th.Tensor] | None = None  # append_demonstrations' room
@@ -174,6 +184,25 @@ class DSACH(CostCriticDSAC):
         beta = self.demonstration_weight
         if isinstance(beta, bool) or not isinstance(beta, (int, float)) or not (0.0 <= beta < math.inf):
             raise ValueError(f"demonstration_weight must be a finite number >= 0, got {beta!r}")
+        self._overshoot_weights()  # refuses a bad demonstration_overshoot_weight
+
+    def _overshoot_weights(self) -> tuple[float, ...] | None:
+        """``demonstration_overshoot_weight`` as one weight per action entry (``None``: all 1)."""
+        value = getattr(self, "demonstration_overshoot_weight", 1.0)
+        dim = int(np.prod(self.action_space.shape))
+        entries = [value] * dim if isinstance(value, (int, float)) and not isinstance(value, bool) else value
+        try:
+            weights = tuple(entries)
+        except TypeError:
+            weights = ()
+        if len(weights) != dim or not all(
+            isinstance(w, (int, float)) and not isinstance(w, bool) and 0.0 < w < math.inf for w in weights
+        ):
+            raise ValueError(
+                f"demonstration_overshoot_weight must be a finite number > 0 or {dim} of them (one per action entry), "
+                f"got {value!r}"
+            )
+        return None if all(w == 1.0 for w in weights) else tuple(float(w) for w in weights)
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "demonstrations", "_demonstration_store"]
@@ -216,12 +245,15 @@ class DSACH(CostCriticDSAC):
         self.demonstrations = (store[0][:n_new], store[1][:n_new])
 
     def _demonstration_gradient(self) -> tuple[th.Tensor, th.Tensor]:
-        """``grad mean ||mu(s_d) - a_d||^2`` (flattened over the actor's parameters) and the loss,
-        over ``batch_size`` demonstrated pairs drawn uniformly."""
+        """``grad mean ||mu(s_d) - a_d||^2`` (flattened over the actor's parameters; with
+        ``demonstration_overshoot_weight``, :func:`~sb3_dsach.dsach.cloning.cloning_loss`) and the
+        loss, over ``batch_size`` demonstrated pairs drawn uniformly."""
         obs, act = self.demonstrations  # type: ignore[misc]
         idx = th.randint(len(obs), (self.batch_size,), device=obs.device)
         mu = self.actor(obs[idx], deterministic=True)
-        loss = (mu - act[idx]).pow(2).sum(dim=-1).mean()
+        weights = self._overshoot_weights()
+        overshoot = None if weights is None else th.tensor(weights, dtype=mu.dtype, device=mu.device)
+        loss = cloning_loss(mu, act[idx], overshoot)
         grads = th.autograd.grad(loss, self._actor_params, materialize_grads=True)
         return th.cat([g.reshape(-1) for g in grads]), loss.detach()
 
