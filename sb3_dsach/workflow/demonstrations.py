@@ -23,6 +23,7 @@ only for the behaviour-cloning term: the checkpointed buffer holds the transitio
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -33,7 +34,13 @@ from stable_baselines3.common.callbacks import BaseCallback
 #: below the evaluation seeds (``HELD_OUT_SEED_BASE`` = 10_000_000), apart from SB3's training seeds
 DEMONSTRATION_SEED_BASE = 5_000_000
 
-__all__ = ["DEMONSTRATION_SEED_BASE", "DriverLabelCallback", "add_demonstrations", "demonstration_seed"]
+__all__ = [
+    "DEMONSTRATION_SEED_BASE",
+    "DriverLabelCallback",
+    "add_demonstrations",
+    "demonstration_seed",
+    "noise_scales",
+]
 
 
 def demonstration_seed(seed: int) -> int:
@@ -50,6 +57,7 @@ def add_demonstrations(
     driver: str = "idm",
     driver_kwargs: dict[str, Any] | None = None,
     into_buffer: bool = True,
+    action_noise: float | Sequence[float] = 0.0,
 ) -> dict[str, float]:
     """Store at least ``n_steps`` env steps of the scripted ``driver`` in ``model.replay_buffer``.
 
@@ -64,6 +72,12 @@ def add_demonstrations(
         the reward asks, ``follow_reference=True``)
     :param into_buffer: store the transitions in the replay buffer (False: only hand them to
         DSACH's behaviour-cloning term, as a resumed run does, whose buffer already has them)
+    :param action_noise: DART's noise injection (Laskey et al. 2017; beyond the paper): the env
+        is driven with the driver's action plus Gaussian noise of this standard deviation (in
+        the policy's [-1, 1] scale, clipped; one number for every action entry or one per entry),
+        so that the driver also shows how it recovers from states a little off its own path.
+        The buffer stores the action driven; the cloning set pairs each state with the driver's
+        own, noise-free action. 0 (the default): the driver's action as it is
     :return: ``steps``, ``episodes`` (ended), ``collisions``, ``out_of_area``, ``mean_reward``,
         ``mean_cost`` of what was stored
     """
@@ -76,6 +90,7 @@ def add_demonstrations(
         raise ValueError(f"demonstration steps must be an integer >= 0, got {n_steps!r}")
     if getattr(model, "replay_buffer", None) is None:
         raise ValueError(f"{type(model).__name__} has no replay buffer to store demonstrations in")
+    sigma = noise_scales(action_noise, int(np.prod(model.action_space.shape)))
     stats: dict[str, float] = dict.fromkeys(("steps", "episodes", "collisions", "out_of_area"), 0)
     stats.update(mean_reward=0.0, mean_cost=0.0)
     if n_steps == 0:
@@ -86,6 +101,7 @@ def add_demonstrations(
     params = {"follow_reference": True, **(driver_kwargs or {})}
     drivers = [make_scripted_driver(driver, e, **params) for e in vec.envs]
     vec.seed(int(seed))
+    noise_rng = np.random.default_rng(int(seed))
     obs = vec.reset()
     model._last_obs, model._last_original_obs = obs, obs
     reward_sum = cost_sum = 0.0
@@ -93,13 +109,18 @@ def add_demonstrations(
     try:
         while stats["steps"] < n_steps:
             actions = np.stack([d() for d in drivers]).astype(np.float32)
+            label_actions = model.policy.scale_action(actions)
+            buffer_actions = label_actions
+            if sigma is not None:
+                noise = noise_rng.standard_normal(label_actions.shape) * sigma
+                buffer_actions = np.clip(label_actions + noise, -1.0, 1.0).astype(np.float32)
+                actions = model.policy.unscale_action(buffer_actions).astype(np.float32)
             new_obs, rewards, dones, infos = vec.step(actions)
             costs = costs_from_infos(infos, n)
             if hasattr(model, "update_cost_scale"):  # DSACH's c_max, as its own rollouts raise it
                 model.update_cost_scale(infos)
-            buffer_actions = model.policy.scale_action(actions)
             demo_obs.append(model._last_original_obs)
-            demo_actions.append(buffer_actions)
+            demo_actions.append(label_actions)
             if into_buffer:
                 model._store_transition(model.replay_buffer, buffer_actions, new_obs, rewards, dones, infos)
             model._last_obs, model._last_original_obs = new_obs, new_obs
@@ -118,6 +139,24 @@ def add_demonstrations(
     stats["mean_reward"] = reward_sum / stats["steps"]
     stats["mean_cost"] = cost_sum / stats["steps"]
     return stats
+
+
+def noise_scales(action_noise: Any, dim: int) -> np.ndarray | None:
+    """``action_noise`` as ``(dim,)`` standard deviations (``None``: no noise); a one-line error
+    for a negative, non-finite or wrongly sized value."""
+
+    def number(v: Any) -> bool:
+        return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
+
+    entries = [action_noise] * dim if number(action_noise) else action_noise
+    ok = isinstance(entries, (list, tuple, np.ndarray)) and len(entries) == dim and all(number(v) for v in entries)
+    if not ok or not all(0.0 <= float(v) < math.inf for v in entries):
+        raise ValueError(
+            f"demonstration action noise must be a finite number >= 0 or {dim} of them (one per action entry), "
+            f"got {action_noise!r}"
+        )
+    values = np.asarray(entries, dtype=np.float32)
+    return None if not values.any() else values
 
 
 def _dummy_vec_env(venv: Any) -> Any:

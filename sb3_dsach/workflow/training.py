@@ -30,6 +30,7 @@ import argparse
 import ast
 import importlib
 import json
+import math
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -311,6 +312,16 @@ def build_parser() -> argparse.ArgumentParser:
         "(default: %(default)s)",
     )
     parser.add_argument(
+        "--demonstration-noise",
+        type=float,
+        nargs="+",
+        default=[0.0],
+        metavar="SIGMA",
+        help="with --demonstrations: drive the scripted driver's action plus Gaussian noise of this standard "
+        "deviation (policy scale [-1, 1]; one number, or one per action entry), and clone its noise-free "
+        "action in the states reached (DART's noise injection; beyond the paper) (default: 0, no noise)",
+    )
+    parser.add_argument(
         "--demonstration-driver",
         default="idm",
         help="the scripted driver of --demonstrations (sb3_dsach.envs.scripted) (default: %(default)s)",
@@ -527,6 +538,11 @@ def train(
     demonstrations = getattr(args, "demonstrations", 0)
     if demonstrations < 0:
         raise ValueError(f"--demonstrations must be >= 0, got {demonstrations}")
+    noise = list(getattr(args, "demonstration_noise", [0.0]))
+    if not all(0.0 <= v < math.inf for v in noise):
+        raise ValueError(f"--demonstration-noise must be finite numbers >= 0, got {noise}")
+    if any(noise) and not demonstrations:
+        raise ValueError(f"--demonstration-noise {noise} needs --demonstrations N")
     driver_labels = getattr(args, "driver_labels", 0)
     if driver_labels < 0:
         raise ValueError(f"--driver-labels must be >= 0, got {driver_labels}")
@@ -716,7 +732,14 @@ def _add_demonstrations(model: Any, args: argparse.Namespace, setup: TrainingSet
         seed=demonstration_seed(args.seed),
         driver=args.demonstration_driver,
         into_buffer=into_buffer,
+        action_noise=_demonstration_noise(args),
     )
+
+
+def _demonstration_noise(args: argparse.Namespace) -> float | list[float]:
+    """``--demonstration-noise``: one number for every action entry, or one per entry."""
+    noise = list(getattr(args, "demonstration_noise", [0.0]))
+    return noise[0] if len(noise) == 1 else noise
 
 
 def _check_demonstrations(args: argparse.Namespace, setup: TrainingSetup, option: str) -> None:
