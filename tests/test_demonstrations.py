@@ -124,6 +124,8 @@ def test_a_resumed_run_gets_its_behaviour_cloning_demonstrations_again(tmp_path,
     ("extra", "message"),
     [
         (["--demonstrations", "-5"], "--demonstrations must be >= 0, got -5"),
+        (["--demonstration-noise", "0.3"], r"--demonstration-noise \[0.3\] needs --demonstrations N"),
+        (["--demonstrations", "10", "--demonstration-noise", "-0.1"], r"finite numbers >= 0, got \[-0.1\]"),
         (["-params", "demonstration_weight:1.0"], "demonstration_weight=1.0 needs demonstrations"),
         (["--demonstrations", "10", "--env", "Pendulum-v1"], "drives multilane-v0 .* got env 'Pendulum-v1'"),
         (
@@ -407,3 +409,43 @@ def test_an_overshoot_weight_of_one_is_the_plain_cloning_term():
 def test_a_bad_overshoot_weight_is_refused(bad):
     with pytest.raises(ValueError, match=r"demonstration_overshoot_weight must be a finite number > 0 or 2 of them"):
         _model(1, demonstration_overshoot_weight=bad)
+
+
+def test_dart_noise_drives_the_noisy_action_and_clones_the_drivers_own():
+    sigma = (0.3, 0.05)
+    model = _model(2, cost_budget=0.7, cost_gradient_scope="state")
+    add_demonstrations(model, 60, env_kwargs={"config": CONFIG}, seed=123, action_noise=list(sigma))
+    labels = model.demonstrations[1].numpy().reshape(30, 2, 2)
+    driven = model.replay_buffer.actions[:30]
+    noise = driven - labels
+    assert np.all(np.abs(driven) <= 1.0)
+    inside = np.abs(driven) < 1.0  # not clipped
+    for k in range(2):
+        assert 0.5 * sigma[k] < noise[..., k][inside[..., k]].std() < 1.5 * sigma[k]
+    # the same scenes driven by hand with the stored (noisy) actions: the driver's own action in
+    # every state reached is the label, and the buffer holds the states reached
+    for i in range(2):
+        env = gym.make("multilane-v0", config=CONFIG)
+        driver = make_scripted_driver("idm", env, follow_reference=True)
+        obs, _ = env.reset(seed=123 + i)
+        for t in range(30):
+            np.testing.assert_allclose(model.replay_buffer.observations[t, i], obs, rtol=1e-5, atol=1e-6)
+            label = model.policy.scale_action(np.asarray(driver(), dtype=np.float32))
+            np.testing.assert_allclose(labels[t, i], label, rtol=1e-5, atol=1e-6)
+            obs, *_ = env.step(model.policy.unscale_action(driven[t, i]))
+
+
+def test_no_noise_is_the_drivers_action_as_it_is():
+    runs = []
+    for noise in (0.0, [0.0, 0.0]):
+        model = _model(1)
+        add_demonstrations(model, 20, env_kwargs={"config": CONFIG}, seed=7, action_noise=noise)
+        runs.append(model.replay_buffer.actions[:20].copy())
+        np.testing.assert_array_equal(model.replay_buffer.actions[:20, 0], model.demonstrations[1].numpy())
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+@pytest.mark.parametrize("bad", [-0.1, float("nan"), float("inf"), True, "0.3", [0.3], [0.3, 0.1, 0.1], [0.3, "x"]])
+def test_a_bad_demonstration_noise_is_refused(bad):
+    with pytest.raises(ValueError, match=r"demonstration action noise must be a finite number >= 0 or 2 of them"):
+        add_demonstrations(_model(1), 10, env_kwargs={"config": CONFIG}, action_noise=bad)
