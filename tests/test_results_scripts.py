@@ -487,3 +487,17 @@ def test_yield_trace_summarises_the_charge_before_a_collision(model, monkeypatch
         yt.main()
     traced = yt.trace(model, 11_000_000, long_route=False, rho_yd=30.0)
     assert traced and all(r["c_yield"] >= 0.0 for r in traced) and traced[-1]["step"] == len(traced)
+
+
+def test_the_min_longitudinal_ensemble_brakes_where_any_member_brakes(model):
+    en = _load("ensemble_eval")
+    first, second = np.array([[0.4, 0.1], [-0.2, 0.3]]), np.array([[-0.5, 0.9], [0.6, -0.9]])
+    np.testing.assert_allclose(en.min_longitudinal([first, second]), [[-0.5, 0.1], [-0.2, 0.3]])
+    np.testing.assert_allclose(en.min_longitudinal([np.array([0.3, -0.1])]), [0.3, -0.1])
+    with pytest.raises(ValueError, match="at least one model"):
+        en.MinLongitudinalEnsemble([])
+    # with one real model it is the model; its other attributes are the first member's
+    ensemble = en.MinLongitudinalEnsemble([model, model])
+    obs = model.observation_space.sample()
+    np.testing.assert_allclose(ensemble.predict(obs)[0], model.predict(obs, deterministic=True)[0])
+    assert ensemble.policy is model.policy
