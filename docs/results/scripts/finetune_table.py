@@ -96,6 +96,10 @@ MODELS = [
     _run_row(f"19: as 16 from the exported shipped agent (the control of b04 and fp), seed {seed}", D / f"x07_seed{seed}") for seed in (2, 3)
 ] + [
     _run_row(f"19: as 16 from the exported shipped agent, lane band by footprint (path_footprint 1), seed {seed}", D / f"fp_seed{seed}") for seed in (2, 3)
+] + [
+    _run_row(f"20: as 19's x07 with overshoots of the labels weighed 4 times (demonstration_overshoot_weight [4, 1]), seed {seed}", D / f"ow4_seed{seed}") for seed in (2, 3)
+] + [
+    _run_row(f"20: as 19's x07 with the driver's steps noisy (DART, --demonstration-noise 0.3 0.05), seed {seed}", D / f"dn3_seed{seed}") for seed in (2, 3)
 ]  # fmt: skip
 
 
