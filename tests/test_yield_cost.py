@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -122,13 +123,18 @@ def test_passage_clashes_per_vehicle_with_the_egos_times():
     assert [a.size for a in empty] == [0, 0, 0]
 
 
-def test_the_second_form_charges_the_committed_agent_up_to_its_collision():
-    """On route 11000011 of the validation long route the shipped agent collides at a junction:
-    the first form is 0 in its last steps (committed), the second charges rho_yd up to the end."""
-    from sb3_dsach.pretrained import load_pretrained
-    from sb3_dsach.workflow.evaluation.scenarios import evaluation_config, make_env
+#: the agent shipped from 2026-12-21 to 2026-12-22 (dgc2 seed 0, md5 261773138c326ac6149b83f1ed9666a2),
+#: kept because it collides at a junction on route 11000011 (the agent shipped now does not)
+DGC2_SEED0 = Path(__file__).resolve().parent / "data" / "dsach_multilane_dgc2_seed0.zip"
 
-    model = load_pretrained(device="cpu")
+
+def test_the_second_form_charges_the_committed_agent_up_to_its_collision():
+    """On route 11000011 of the validation long route the previous shipped agent collides at a
+    junction: the first form is 0 in its last steps (committed), the second charges rho_yd up to the end."""
+    from sb3_dsach.workflow.evaluation.scenarios import evaluation_config, make_env
+    from sb3_dsach.workflow.models import load_model
+
+    model = load_model(DGC2_SEED0, device="cpu")
     ends = {}
     for s_yd in (0.0, 2.0):
         cfg = evaluation_config(long_route=True, overrides={"cost_weights": {"rho_yd": 30.0, "s_yd": s_yd}})
