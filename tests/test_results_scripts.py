@@ -501,3 +501,20 @@ def test_the_min_longitudinal_ensemble_brakes_where_any_member_brakes(model):
     obs = model.observation_space.sample()
     np.testing.assert_allclose(ensemble.predict(obs)[0], model.predict(obs, deterministic=True)[0])
     assert ensemble.policy is model.policy
+
+
+def test_full_budget_table_rows_from_metrics_files_and_dashes_for_missing_ones(tmp_path):
+    fb = _load("full_budget_table")
+    short = {
+        "arrival_rate": 0.9, "collisions": 3, "timeout_rate": 0.04, "collisions_per_1000km": 157.9,
+        "mean_speed": 9.04, "mean_cost_per_step": 0.2, "episodes": 50,
+    }  # fmt: skip
+    long = {"arrival_rate": 0.5, "collisions": 25, "km_driven": 400.4, "collisions_per_1000km": 62.44}
+    (tmp_path / "s.json").write_text(json.dumps(short))
+    (tmp_path / "l.json").write_text(json.dumps(long))
+    runs = [("A", 0, tmp_path / "s.json", tmp_path / "l.json"), ("B", 1, tmp_path / "absent.json", None)]
+    lines = fb.table(runs=runs, references=[]).splitlines()
+    assert lines[0].startswith("| arm | seed |") and lines[1].count("|---") == 10
+    assert lines[2] == "| A | 0 | 0.90 | 3 | 0.04 | 158 | 9.0 | 0.200 | 0.50 | 25 in 400 (62.4) |"
+    assert lines[3] == "| B | 1 | - | - | - | - | - | - | - | - |"
+    assert all(line.count("|") == 11 for line in lines)
