@@ -512,9 +512,9 @@ def test_full_budget_table_rows_from_metrics_files_and_dashes_for_missing_ones(t
     long = {"arrival_rate": 0.5, "collisions": 25, "km_driven": 400.4, "collisions_per_1000km": 62.44}
     (tmp_path / "s.json").write_text(json.dumps(short))
     (tmp_path / "l.json").write_text(json.dumps(long))
-    runs = [("A", 0, tmp_path / "s.json", tmp_path / "l.json"), ("B", 1, tmp_path / "absent.json", None)]
+    runs = [("A", 0, "4e6", tmp_path / "s.json", tmp_path / "l.json"), ("B", 1, "3.6e6", tmp_path / "absent.json", None)]
     lines = fb.table(runs=runs, references=[]).splitlines()
-    assert lines[0].startswith("| arm | seed |") and lines[1].count("|---") == 10
-    assert lines[2] == "| A | 0 | 0.90 | 3 | 0.04 | 158 | 9.0 | 0.200 | 0.50 | 25 in 400 (62.4) |"
-    assert lines[3] == "| B | 1 | - | - | - | - | - | - | - | - |"
-    assert all(line.count("|") == 11 for line in lines)
+    assert lines[0].startswith("| arm | seed | env steps |") and lines[1].count("|---") == 11
+    assert lines[2] == "| A | 0 | 4e6 | 0.90 | 3 | 0.04 | 158 | 9.0 | 0.200 | 0.50 | 25 in 400 (62.4) |"
+    assert lines[3] == "| B | 1 | 3.6e6 | - | - | - | - | - | - | - | - |"
+    assert all(line.count("|") == 12 for line in lines)

@@ -18,21 +18,21 @@ R = Path(__file__).resolve().parents[1]
 G = R / "grid_full"  # twenty-first session on: the grid's runs, one folder per run (experiment's names)
 ROOT = R.parents[1]
 
-#   arm, seed, held-out 50 scenarios, held-out long route
+#   arm, seed, env steps of the scored model, held-out 50 scenarios, held-out long route
 RUNS = [
-    ("DSAC (dsac_tuned)", 0, G / "dsac_tuned_seed0/heldout_metrics.json", G / "dsac_tuned_seed0/long_route_metrics.json"),
-    ("DSAC-H, paper config (dsach)", 0, R / "full_budget/heldout_metrics.json", None),
-    ("DSAC-H, tuned (dsach_tuned)", 0, R / "full_budget_tuned/heldout_metrics_4e6.json", R / "full_budget_tuned/long_route_metrics_4e6.json"),
-    ("DSACLag (dsaclag_tuned)", 0, G / "dsaclag_tuned_seed0/heldout_metrics.json", G / "dsaclag_tuned_seed0/long_route_metrics.json"),
+    ("DSAC (dsac_tuned)", 0, "4e6", G / "dsac_tuned_seed0/heldout_metrics.json", G / "dsac_tuned_seed0/long_route_metrics.json"),
+    ("DSAC-H, paper config (dsach)", 0, "4e6", R / "full_budget/heldout_metrics.json", None),
+    ("DSAC-H, tuned (dsach_tuned)", 0, "4e6", R / "full_budget_tuned/heldout_metrics_4e6.json", R / "full_budget_tuned/long_route_metrics_4e6.json"),
+    ("DSACLag (dsaclag_tuned)", 0, "4e6", G / "dsaclag_tuned_seed0/heldout_metrics.json", G / "dsaclag_tuned_seed0/long_route_metrics.json"),
 ]  # fmt: skip
 REFERENCES = [
-    ("shipped DSAC-H (ow4 seed 2: 5.9e6 env steps + driver demonstrations)", "-", R / "demonstrations/ow4_seed2/heldout_short_metrics.json", R / "demonstrations/ow4_seed2/heldout_long_metrics.json"),
-    ("rule-based driver (`evaluate --scripted idm`)", "-", ROOT / "benchmarks/results/scripted_idm/metrics.json", None),
+    ("shipped DSAC-H (ow4 seed 2: the tuned run fine-tuned, with driver demonstrations)", "-", "5.9e6", R / "demonstrations/ow4_seed2/heldout_short_metrics.json", R / "demonstrations/ow4_seed2/heldout_long_metrics.json"),
+    ("rule-based driver (`evaluate --scripted idm`)", "-", "-", ROOT / "benchmarks/results/scripted_idm/metrics.json", None),
 ]  # fmt: skip
 
 HEADER = (
-    "| arm | seed | arrival | collisions (of 50) | time-out | collisions / 1000 km | speed [m/s] | cost / step "
-    "| long route: arrival | long route: collisions in km (per 1000 km) |\n" + "|---" * 10 + "|"
+    "| arm | seed | env steps | arrival | collisions (of 50) | time-out | collisions / 1000 km | speed [m/s] | cost / step "
+    "| long route: arrival | long route: collisions in km (per 1000 km) |\n" + "|---" * 11 + "|"
 )
 
 
@@ -40,9 +40,9 @@ def read(path: Path | None) -> dict | None:
     return json.loads(path.read_text()) if path is not None and path.is_file() else None
 
 
-def row(arm: str, seed: int | str, short: dict | None, long: dict | None) -> str:
+def row(arm: str, seed: int | str, steps: str, short: dict | None, long: dict | None) -> str:
     """One table row; "-" for an evaluation that is missing."""
-    cells = [arm, str(seed)]
+    cells = [arm, str(seed), steps]
     if short is None:
         cells += ["-"] * 6
     else:
@@ -66,8 +66,7 @@ def row(arm: str, seed: int | str, short: dict | None, long: dict | None) -> str
 
 def table(runs=RUNS, references=REFERENCES) -> str:
     lines = [HEADER]
-    lines += [row(arm, seed, read(s), read(lr)) for arm, seed, s, lr in runs]
-    lines += [row(arm, seed, read(s), read(lr)) for arm, seed, s, lr in references]
+    lines += [row(arm, seed, steps, read(s), read(lr)) for arm, seed, steps, s, lr in [*runs, *references]]
     return "\n".join(lines)
 
 
