@@ -6,7 +6,10 @@ One row per run: the 50 held-out scenarios (seeds 10_000_000 + i) and the 50 hel
 routes (600 km), deterministic policy, reference selection on. A cell is "-" where that
 evaluation was not run (or not yet: the grid is completed over several sessions). The last rows
 are references at another budget: the shipped agent (the chosen DSAC-H, fine-tuned with the
-driver's demonstrations beyond 4e6 env steps) and the rule-based driver.
+driver's demonstrations beyond 4e6 env steps) and the rule-based driver:
+
+    python -m sb3_dsach evaluate --scripted idm --episodes 50 --out benchmarks/results/scripted_idm
+    python -m sb3_dsach evaluate --scripted idm --episodes 50 --long-route --out benchmarks/results/scripted_idm_long
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ RUNS = [
 ]  # fmt: skip
 REFERENCES = [
     ("shipped DSAC-H (ow4 seed 2: the tuned run fine-tuned, with driver demonstrations)", "-", "5.9e6", R / "demonstrations/ow4_seed2/heldout_short_metrics.json", R / "demonstrations/ow4_seed2/heldout_long_metrics.json"),
-    ("rule-based driver (`evaluate --scripted idm`)", "-", "-", ROOT / "benchmarks/results/scripted_idm/metrics.json", None),
+    ("rule-based driver (`evaluate --scripted idm`)", "-", "-", ROOT / "benchmarks/results/scripted_idm/metrics.json", ROOT / "benchmarks/results/scripted_idm_long/metrics.json"),
 ]  # fmt: skip
 
 HEADER = (
