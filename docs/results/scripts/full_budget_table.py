@@ -26,7 +26,10 @@ RUNS = [
     ("DSAC (dsac_tuned)", 0, "4e6", G / "dsac_tuned_seed0/heldout_metrics.json", G / "dsac_tuned_seed0/long_route_metrics.json"),
     ("DSAC-H, paper config (dsach)", 0, "4e6", R / "full_budget/heldout_metrics.json", None),
     ("DSAC-H, tuned (dsach_tuned)", 0, "4e6", R / "full_budget_tuned/heldout_metrics_4e6.json", R / "full_budget_tuned/long_route_metrics_4e6.json"),
-    ("DSACLag (dsaclag_tuned)", 0, "4e6", G / "dsaclag_tuned_seed0/heldout_metrics.json", G / "dsaclag_tuned_seed0/long_route_metrics.json"),
+    # DSACLag seed 0 did not reach 4e6 inside its session (plan.txt): two checkpoints, and its long
+    # route on the first 10 of the 50 routes (a 3 m/s policy takes 30 000 steps per route)
+    ("DSACLag (dsaclag_tuned; long route: its first 10 routes)", 0, "3.2e6", G / "dsaclag_tuned_seed0/heldout_metrics_3.2e6.json", G / "dsaclag_tuned_seed0/long_route_10_metrics_3.2e6.json"),
+    ("DSACLag (dsaclag_tuned; long route: its first 10 routes)", 0, "3.6e6", G / "dsaclag_tuned_seed0/heldout_metrics_3.6e6.json", G / "dsaclag_tuned_seed0/long_route_10_metrics_3.6e6.json"),
 ]  # fmt: skip
 REFERENCES = [
     ("shipped DSAC-H (ow4 seed 2: the tuned run fine-tuned, with driver demonstrations)", "-", "5.9e6", R / "demonstrations/ow4_seed2/heldout_short_metrics.json", R / "demonstrations/ow4_seed2/heldout_long_metrics.json"),
