@@ -518,3 +518,44 @@ def test_full_budget_table_rows_from_metrics_files_and_dashes_for_missing_ones(t
     assert lines[2] == "| A | 0 | 4e6 | 0.90 | 3 | 0.04 | 158 | 9.0 | 0.200 | 0.50 | 25 in 400 (62.4) |"
     assert lines[3] == "| B | 1 | 3.6e6 | - | - | - | - | - | - | - | - |"
     assert all(line.count("|") == 12 for line in lines)
+
+
+def test_full_budget_tests_match_fisher_and_the_binomial_and_refuse_zero_km():
+    fb = _load("full_budget_table")
+    # scipy.stats.fisher_exact([[4, 46], [13, 37]], alternative="less") = 0.015506...
+    assert fb.fisher_fewer(4, 50, 13, 50) == pytest.approx(0.0155064, rel=1e-4)
+    assert fb.fisher_fewer(0, 10, 3, 10) == pytest.approx(0.1052632, rel=1e-4)
+    assert fb.fisher_fewer(13, 50, 4, 50) > 0.99  # the other direction is not "fewer"
+    # scipy.stats.binomtest(2, 12, 1 / 3, alternative="less") = 0.181...
+    assert fb.rate_fewer(2, 100.0, 10, 200.0) == pytest.approx(0.1811, abs=1e-3)
+    assert fb.rate_fewer(0, 50.0, 0, 50.0) == 1.0
+    with pytest.raises(ValueError, match="exposures must be positive, got 0.0"):
+        fb.rate_fewer(0, 0.0, 3, 10.0)
+
+
+def test_full_budget_pooled_table_sums_seeds_at_the_budget_and_tests_against_the_chosen_arm(tmp_path):
+    fb = _load("full_budget_table")
+
+    def metrics(name, collisions, arrival, km=None):
+        d = {"arrival_rate": arrival, "collisions": collisions, "episodes": 50}
+        if km is not None:
+            d = {"arrival_rate": arrival, "collisions": collisions, "km_driven": km}
+        (tmp_path / name).write_text(json.dumps(d))
+        return tmp_path / name
+
+    runs = [
+        ("C", 0, "4e6", metrics("c0.json", 2, 0.9), metrics("c0l.json", 10, None, 200.0)),
+        ("C", 1, "4e6", metrics("c1.json", 1, 0.96), metrics("c1l.json", 5, None, 300.0)),
+        ("B", 0, "4e6", metrics("b0.json", 10, 0.7), metrics("b0l.json", 40, None, 100.0)),
+        ("B", 1, "3.6e6", metrics("b1.json", 0, 0.0), None),  # another budget: left out
+        ("B", 2, "4e6", metrics("b2.json", 8, 0.8), None),  # no long route: the pooled long route is "-"
+    ]
+    arms = fb.pooled(runs)
+    assert arms["C"]["seeds"] == [0, 1] and arms["C"]["n"] == 100 and arms["C"]["collisions"] == 3
+    assert arms["C"]["arrivals"] == 93 and arms["C"]["long"] == (15, 500.0)
+    assert arms["B"]["seeds"] == [0, 2] and arms["B"]["collisions"] == 18 and arms["B"]["long"] is None
+    lines = fb.pooled_table(runs, chosen="C").splitlines()
+    assert lines[1].count("|---") == 6 and all(line.count("|") == 7 for line in lines)
+    assert lines[2] == "| C | 0, 1 | 0.93 | 3 of 100 | 15 in 500 (30.0) | (the chosen arm) |"
+    p = fb.fisher_fewer(3, 100, 18, 100)
+    assert lines[3] == f"| B | 0, 2 | 0.75 | 18 of 100 | - | {p:.2g}; - |" and p < 0.001

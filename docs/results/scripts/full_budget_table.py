@@ -10,11 +10,18 @@ driver's demonstrations beyond 4e6 env steps) and the rule-based driver:
 
     python -m sb3_dsach evaluate --scripted idm --episodes 50 --out benchmarks/results/scripted_idm
     python -m sb3_dsach evaluate --scripted idm --episodes 50 --long-route --out benchmarks/results/scripted_idm_long
+
+A second table pools each arm's seeds at 4e6 env steps (the issue's bar: >= 2 seeds) and tests
+the bar's direction against the chosen arm (DSAC-H, tuned): one-sided Fisher exact on the
+scenarios that end in a collision, and the conditional binomial on the long route's collisions
+per km driven (given the two arms' total, the chosen arm's share is binomial in its share of
+the km). A small p says the chosen arm collides less; "-" where an arm has no such evaluation.
 """
 
 from __future__ import annotations
 
 import json
+from math import comb
 from pathlib import Path
 
 R = Path(__file__).resolve().parents[1]
@@ -70,6 +77,66 @@ def row(arm: str, seed: int | str, steps: str, short: dict | None, long: dict | 
     return "| " + " | ".join(cells) + " |"
 
 
+def fisher_fewer(a_events: int, a_n: int, b_events: int, b_n: int) -> float:
+    """One-sided Fisher exact p that group a has the lower event rate: P(X <= a_events), X the
+    events in a under the hypergeometric law given both groups' sizes and the total events."""
+    k, n = a_events + b_events, a_n + b_n
+    return sum(comb(a_n, x) * comb(b_n, k - x) for x in range(0, a_events + 1)) / comb(n, k)
+
+
+def rate_fewer(a_events: int, a_exposure: float, b_events: int, b_exposure: float) -> float:
+    """One-sided p that a has the lower Poisson rate per unit exposure (km): given the total
+    k = a + b events, a's count is Binomial(k, a_exposure / (a_exposure + b_exposure))."""
+    if a_exposure <= 0 or b_exposure <= 0:
+        raise ValueError(f"exposures must be positive, got {a_exposure} and {b_exposure}")
+    k, q = a_events + b_events, a_exposure / (a_exposure + b_exposure)
+    return sum(comb(k, x) * q**x * (1 - q) ** (k - x) for x in range(0, a_events + 1))
+
+
+def pooled(runs=RUNS, steps: str = "4e6") -> dict[str, dict]:
+    """Each arm's evaluations at ``steps`` env steps summed over its seeds: scenarios, collisions,
+    arrivals; long-route collisions and km (only where every seed has its long route)."""
+    arms: dict[str, dict] = {}
+    for arm, seed, run_steps, s, lr in runs:
+        short, long = read(s), read(lr)
+        if run_steps != steps or short is None:
+            continue
+        a = arms.setdefault(arm, {"seeds": [], "n": 0, "collisions": 0, "arrivals": 0, "long": []})
+        n = int(short["episodes"])
+        a["seeds"].append(seed)
+        a["n"] += n
+        a["collisions"] += int(short["collisions"])
+        a["arrivals"] += round(short["arrival_rate"] * n)
+        a["long"].append(None if long is None else (int(long["collisions"]), float(long["km_driven"])))
+    for a in arms.values():
+        a["long"] = None if None in a["long"] else tuple(map(sum, zip(*a["long"])))
+    return arms
+
+
+def pooled_table(runs=RUNS, chosen: str = "DSAC-H, tuned (dsach_tuned)", steps: str = "4e6") -> str:
+    """The arms pooled over seeds at ``steps``, each tested against ``chosen`` (see the docstring)."""
+    arms = pooled(runs, steps)
+    c = arms.get(chosen)
+    lines = [
+        f"| arm ({steps} env steps) | seeds | arrival | collisions | long route: collisions in km (per 1000 km) "
+        f"| p, fewer collisions for {chosen} (scenarios; long route per km) |",
+        "|---" * 6 + "|",
+    ]
+    for arm, a in arms.items():
+        longcell, p_short, p_long = "-", "-", "-"
+        if a["long"] is not None:
+            longcell = f"{a['long'][0]} in {a['long'][1]:.0f} ({1000 * a['long'][0] / a['long'][1]:.1f})"
+        if c is not None and arm != chosen:
+            p_short = f"{fisher_fewer(c['collisions'], c['n'], a['collisions'], a['n']):.2g}"
+            if c["long"] is not None and a["long"] is not None:
+                p_long = f"{rate_fewer(c['long'][0], c['long'][1], a['long'][0], a['long'][1]):.2g}"
+        seeds = ", ".join(map(str, a["seeds"]))
+        cells = [arm, seeds, f"{a['arrivals'] / a['n']:.2f}", f"{a['collisions']} of {a['n']}", longcell]
+        cells.append("(the chosen arm)" if arm == chosen else f"{p_short}; {p_long}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def table(runs=RUNS, references=REFERENCES) -> str:
     lines = [HEADER]
     lines += [row(arm, seed, steps, read(s), read(lr)) for arm, seed, steps, s, lr in [*runs, *references]]
@@ -78,3 +145,5 @@ def table(runs=RUNS, references=REFERENCES) -> str:
 
 if __name__ == "__main__":
     print(table())
+    print()
+    print(pooled_table())
