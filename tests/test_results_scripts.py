@@ -547,15 +547,20 @@ def test_full_budget_pooled_table_sums_seeds_at_the_budget_and_tests_against_the
         ("C", 0, "4e6", metrics("c0.json", 2, 0.9), metrics("c0l.json", 10, None, 200.0)),
         ("C", 1, "4e6", metrics("c1.json", 1, 0.96), metrics("c1l.json", 5, None, 300.0)),
         ("B", 0, "4e6", metrics("b0.json", 10, 0.7), metrics("b0l.json", 40, None, 100.0)),
-        ("B", 1, "3.6e6", metrics("b1.json", 0, 0.0), None),  # another budget: left out
+        ("B", 1, "3.6e6", metrics("b1.json", 0, 0.0), None),  # below the budget: left out at 4e6
         ("B", 2, "4e6", metrics("b2.json", 8, 0.8), None),  # no long route: the pooled long route is "-"
+        ("B", 2, "3.6e6", metrics("b2e.json", 1, 0.1), None),  # an earlier model of seed 2: never pooled
     ]
     arms = fb.pooled(runs)
-    assert arms["C"]["seeds"] == [0, 1] and arms["C"]["n"] == 100 and arms["C"]["collisions"] == 3
+    assert arms["C"]["seeds"] == [(0, "4e6"), (1, "4e6")] and arms["C"]["n"] == 100 and arms["C"]["collisions"] == 3
     assert arms["C"]["arrivals"] == 93 and arms["C"]["long"] == (15, 500.0)
-    assert arms["B"]["seeds"] == [0, 2] and arms["B"]["collisions"] == 18 and arms["B"]["long"] is None
+    assert arms["B"]["seeds"] == [(0, "4e6"), (2, "4e6")] and arms["B"]["collisions"] == 18 and arms["B"]["long"] is None
     lines = fb.pooled_table(runs, chosen="C").splitlines()
     assert lines[1].count("|---") == 6 and all(line.count("|") == 7 for line in lines)
-    assert lines[2] == "| C | 0, 1 | 0.93 | 3 of 100 | 15 in 500 (30.0) | (the chosen arm) |"
+    assert lines[2] == "| C | 0 (4e6), 1 (4e6) | 0.93 | 3 of 100 | 15 in 500 (30.0) | (the chosen arm) |"
     p = fb.fisher_fewer(3, 100, 18, 100)
-    assert lines[3] == f"| B | 0, 2 | 0.75 | 18 of 100 | - | {p:.2g}; - |" and p < 0.001
+    assert lines[3] == f"| B | 0 (4e6), 2 (4e6) | 0.75 | 18 of 100 | - | {p:.2g}; - |" and p < 0.001
+    # from 3.6e6 on, seed 1 joins at its 3.6e6 model and seed 2 stays at its last (4e6) one
+    arms = fb.pooled(runs, min_steps=3.6e6)
+    assert sorted(arms["B"]["seeds"]) == [(0, "4e6"), (1, "3.6e6"), (2, "4e6")] and arms["B"]["collisions"] == 18
+    assert arms["B"]["n"] == 150 and arms["B"]["arrivals"] == 75

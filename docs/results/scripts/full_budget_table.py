@@ -11,7 +11,9 @@ driver's demonstrations beyond 4e6 env steps) and the rule-based driver:
     python -m sb3_dsach evaluate --scripted idm --episodes 50 --out benchmarks/results/scripted_idm
     python -m sb3_dsach evaluate --scripted idm --episodes 50 --long-route --out benchmarks/results/scripted_idm_long
 
-A second table pools each arm's seeds at 4e6 env steps (the issue's bar: >= 2 seeds) and tests
+A second table pools each arm's seeds at 4e6 env steps (the issue's bar: >= 2 seeds), a third
+each seed's last scored model of at least 3.6e6 (90 % of the budget: the runs that did not end
+inside their session, plan.txt); each tests
 the bar's direction against the chosen arm (DSAC-H, tuned): one-sided Fisher exact on the
 scenarios that end in a collision, and the conditional binomial on the long route's collisions
 per km driven (given the two arms' total, the chosen arm's share is binomial in its share of
@@ -37,6 +39,11 @@ RUNS = [
     # route on the first 10 of the 50 routes (a 3 m/s policy takes 30 000 steps per route)
     ("DSACLag (dsaclag_tuned; long route: its first 10 routes)", 0, "3.2e6", G / "dsaclag_tuned_seed0/heldout_metrics_3.2e6.json", G / "dsaclag_tuned_seed0/long_route_10_metrics_3.2e6.json"),
     ("DSACLag (dsaclag_tuned; long route: its first 10 routes)", 0, "3.6e6", G / "dsaclag_tuned_seed0/heldout_metrics_3.6e6.json", G / "dsaclag_tuned_seed0/long_route_10_metrics_3.6e6.json"),
+    # twenty-third session: resumed from its 3.6e6 checkpoint to 4e6 (plan.txt)
+    ("DSACLag (dsaclag_tuned; long route: its first 10 routes)", 0, "4e6", G / "dsaclag_tuned_seed0/heldout_metrics_4e6.json", G / "dsaclag_tuned_seed0/long_route_10_metrics_4e6.json"),
+    ("DSAC (dsac_tuned)", 1, "4e6", G / "dsac_tuned_seed1/heldout_metrics.json", G / "dsac_tuned_seed1/long_route_metrics.json"),
+    # seed 1 did not reach 4e6 by the time fixed in plan.txt: its 3.6e6 checkpoint
+    ("DSAC-H, tuned (dsach_tuned)", 1, "3.6e6", G / "dsach_tuned_seed1/heldout_metrics_3.6e6.json", G / "dsach_tuned_seed1/long_route_metrics_3.6e6.json"),
 ]  # fmt: skip
 REFERENCES = [
     ("shipped DSAC-H (ow4 seed 2: the tuned run fine-tuned, with driver demonstrations)", "-", "5.9e6", R / "demonstrations/ow4_seed2/heldout_short_metrics.json", R / "demonstrations/ow4_seed2/heldout_long_metrics.json"),
@@ -93,17 +100,22 @@ def rate_fewer(a_events: int, a_exposure: float, b_events: int, b_exposure: floa
     return sum(comb(k, x) * q**x * (1 - q) ** (k - x) for x in range(0, a_events + 1))
 
 
-def pooled(runs=RUNS, steps: str = "4e6") -> dict[str, dict]:
-    """Each arm's evaluations at ``steps`` env steps summed over its seeds: scenarios, collisions,
-    arrivals; long-route collisions and km (only where every seed has its long route)."""
-    arms: dict[str, dict] = {}
-    for arm, seed, run_steps, s, lr in runs:
-        short, long = read(s), read(lr)
-        if run_steps != steps or short is None:
+def pooled(runs=RUNS, min_steps: float = 4e6) -> dict[str, dict]:
+    """Each arm's evaluations summed over its seeds, each seed at its last scored model of at least
+    ``min_steps`` env steps: scenarios, collisions, arrivals, the seeds with their env steps; the
+    long route's collisions and km (None unless every seed has its long route)."""
+    last: dict[tuple[str, int | str], tuple] = {}
+    for arm, seed, steps, s, lr in runs:
+        short = read(s)
+        if short is None or float(steps) < min_steps:
             continue
+        if (arm, seed) not in last or float(steps) > float(last[arm, seed][0]):
+            last[arm, seed] = (steps, short, read(lr))
+    arms: dict[str, dict] = {}
+    for (arm, seed), (steps, short, long) in last.items():
         a = arms.setdefault(arm, {"seeds": [], "n": 0, "collisions": 0, "arrivals": 0, "long": []})
         n = int(short["episodes"])
-        a["seeds"].append(seed)
+        a["seeds"].append((seed, steps))
         a["n"] += n
         a["collisions"] += int(short["collisions"])
         a["arrivals"] += round(short["arrival_rate"] * n)
@@ -113,13 +125,13 @@ def pooled(runs=RUNS, steps: str = "4e6") -> dict[str, dict]:
     return arms
 
 
-def pooled_table(runs=RUNS, chosen: str = "DSAC-H, tuned (dsach_tuned)", steps: str = "4e6") -> str:
-    """The arms pooled over seeds at ``steps``, each tested against ``chosen`` (see the docstring)."""
-    arms = pooled(runs, steps)
+def pooled_table(runs=RUNS, chosen: str = "DSAC-H, tuned (dsach_tuned)", min_steps: float = 4e6) -> str:
+    """The arms pooled over seeds (``pooled``), each tested against ``chosen`` (the docstring)."""
+    arms = pooled(runs, min_steps)
     c = arms.get(chosen)
     lines = [
-        f"| arm ({steps} env steps) | seeds | arrival | collisions | long route: collisions in km (per 1000 km) "
-        f"| p, fewer collisions for {chosen} (scenarios; long route per km) |",
+        f"| arm (each seed's last model of >= {min_steps / 1e6:g}e6 env steps) | seeds (env steps) | arrival | collisions "
+        f"| long route: collisions in km (per 1000 km) | p, fewer collisions for {chosen} (scenarios; long route per km) |",
         "|---" * 6 + "|",
     ]
     for arm, a in arms.items():
@@ -130,7 +142,7 @@ def pooled_table(runs=RUNS, chosen: str = "DSAC-H, tuned (dsach_tuned)", steps: 
             p_short = f"{fisher_fewer(c['collisions'], c['n'], a['collisions'], a['n']):.2g}"
             if c["long"] is not None and a["long"] is not None:
                 p_long = f"{rate_fewer(c['long'][0], c['long'][1], a['long'][0], a['long'][1]):.2g}"
-        seeds = ", ".join(map(str, a["seeds"]))
+        seeds = ", ".join(f"{seed} ({steps})" for seed, steps in a["seeds"])
         cells = [arm, seeds, f"{a['arrivals'] / a['n']:.2f}", f"{a['collisions']} of {a['n']}", longcell]
         cells.append("(the chosen arm)" if arm == chosen else f"{p_short}; {p_long}")
         lines.append("| " + " | ".join(cells) + " |")
@@ -147,3 +159,5 @@ if __name__ == "__main__":
     print(table())
     print()
     print(pooled_table())
+    print()
+    print(pooled_table(min_steps=3.6e6))
