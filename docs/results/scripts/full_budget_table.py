@@ -12,8 +12,8 @@ driver's demonstrations beyond 4e6 env steps) and the rule-based driver:
     python -m sb3_dsach evaluate --scripted idm --episodes 50 --long-route --out benchmarks/results/scripted_idm_long
 
 A second table pools each arm's seeds at 4e6 env steps (the issue's bar: >= 2 seeds), a third
-each seed's last scored model of at least 3.6e6 (90 % of the budget: the runs that did not end
-inside their session, plan.txt); each tests
+each seed's last scored model of at least 3.2e6 (80 % of the budget: the runs that did not end
+inside their session are scored at a checkpoint fixed in plan.txt); each tests
 the bar's direction against the chosen arm (DSAC-H, tuned): one-sided Fisher exact on the
 scenarios that end in a collision, and the conditional binomial on the long route's collisions
 per km driven (given the two arms' total, the chosen arm's share is binomial in its share of
@@ -42,8 +42,13 @@ RUNS = [
     # twenty-third session: resumed from its 3.6e6 checkpoint to 4e6 (plan.txt)
     ("DSACLag (dsaclag_tuned; long route: its first 10 routes)", 0, "4e6", G / "dsaclag_tuned_seed0/heldout_metrics_4e6.json", G / "dsaclag_tuned_seed0/long_route_10_metrics_4e6.json"),
     ("DSAC (dsac_tuned)", 1, "4e6", G / "dsac_tuned_seed1/heldout_metrics.json", G / "dsac_tuned_seed1/long_route_metrics.json"),
-    # seed 1 did not reach 4e6 by the time fixed in plan.txt: its 3.6e6 checkpoint
-    ("DSAC-H, tuned (dsach_tuned)", 1, "3.6e6", G / "dsach_tuned_seed1/heldout_metrics_3.6e6.json", G / "dsach_tuned_seed1/long_route_metrics_3.6e6.json"),
+    # seed 1 did not reach 4e6 by the time fixed in plan.txt (15:20 UTC): its last checkpoint before
+    # it, 3.2e6 (the 3.6e6 one came 3 s after the time: EXTRA)
+    ("DSAC-H, tuned (dsach_tuned)", 1, "3.2e6", G / "dsach_tuned_seed1/heldout_metrics_3.2e6.json", G / "dsach_tuned_seed1/long_route_metrics_3.2e6.json"),
+]  # fmt: skip
+# scored outside plan.txt's rule: shown in the per-run table, never pooled
+EXTRA = [
+    ("DSAC-H, tuned (dsach_tuned), outside plan.txt's rule", 1, "3.6e6", G / "dsach_tuned_seed1/heldout_metrics_3.6e6.json", G / "dsach_tuned_seed1/long_route_metrics_3.6e6.json"),
 ]  # fmt: skip
 REFERENCES = [
     ("shipped DSAC-H (ow4 seed 2: the tuned run fine-tuned, with driver demonstrations)", "-", "5.9e6", R / "demonstrations/ow4_seed2/heldout_short_metrics.json", R / "demonstrations/ow4_seed2/heldout_long_metrics.json"),
@@ -156,8 +161,8 @@ def table(runs=RUNS, references=REFERENCES) -> str:
 
 
 if __name__ == "__main__":
-    print(table())
+    print(table(RUNS + EXTRA))
     print()
     print(pooled_table())
     print()
-    print(pooled_table(min_steps=3.6e6))
+    print(pooled_table(min_steps=3.2e6))
