@@ -26,6 +26,8 @@ import json
 from math import comb
 from pathlib import Path
 
+from shield_table import binomial_tail
+
 R = Path(__file__).resolve().parents[1]
 G = R / "grid_full"  # twenty-first session on: the grid's runs, one folder per run (experiment's names)
 ROOT = R.parents[1]
@@ -101,8 +103,7 @@ def rate_fewer(a_events: int, a_exposure: float, b_events: int, b_exposure: floa
     k = a + b events, a's count is Binomial(k, a_exposure / (a_exposure + b_exposure))."""
     if a_exposure <= 0 or b_exposure <= 0:
         raise ValueError(f"exposures must be positive, got {a_exposure} and {b_exposure}")
-    k, q = a_events + b_events, a_exposure / (a_exposure + b_exposure)
-    return sum(comb(k, x) * q**x * (1 - q) ** (k - x) for x in range(0, a_events + 1))
+    return binomial_tail(a_events, a_events + b_events, a_exposure / (a_exposure + b_exposure))
 
 
 def pooled(runs=RUNS, min_steps: float = 4e6) -> dict[str, dict]:
