@@ -512,11 +512,17 @@ def test_full_budget_table_rows_from_metrics_files_and_dashes_for_missing_ones(t
     long = {"arrival_rate": 0.5, "collisions": 25, "km_driven": 400.4, "collisions_per_1000km": 62.44}
     (tmp_path / "s.json").write_text(json.dumps(short))
     (tmp_path / "l.json").write_text(json.dumps(long))
-    runs = [("A", 0, "4e6", tmp_path / "s.json", tmp_path / "l.json"), ("B", 1, "3.6e6", tmp_path / "absent.json", None)]
+    runs = [
+        ("A", 0, "4e6", tmp_path / "s.json", tmp_path / "l.json"),
+        ("B", 1, "3.6e6", tmp_path / "absent.json", None),
+        ("A", 1, "4e6", tmp_path / "s.json", None, "second run"),  # a seed trained twice: the note names the run
+    ]  # fmt: skip
     lines = fb.table(runs=runs, references=[]).splitlines()
     assert lines[0].startswith("| arm | seed | env steps |") and lines[1].count("|---") == 11
     assert lines[2] == "| A | 0 | 4e6 | 0.90 | 3 | 0.04 | 158 | 9.0 | 0.200 | 0.50 | 25 in 400 (62.4) |"
     assert lines[3] == "| B | 1 | 3.6e6 | - | - | - | - | - | - | - | - |"
+    assert lines[4] == "| A | 1 (second run) | 4e6 | 0.90 | 3 | 0.04 | 158 | 9.0 | 0.200 | - | - |"
+    assert fb.pooled(runs)["A"]["seeds"] == [(0, "4e6"), (1, "4e6")]  # the note does not split the seed
     assert all(line.count("|") == 12 for line in lines)
 
 

@@ -32,7 +32,8 @@ R = Path(__file__).resolve().parents[1]
 G = R / "grid_full"  # twenty-first session on: the grid's runs, one folder per run (experiment's names)
 ROOT = R.parents[1]
 
-#   arm, seed, env steps of the scored model, held-out 50 scenarios, held-out long route
+#   arm, seed, env steps of the scored model, held-out 50 scenarios, held-out long route[, which run
+#   of that seed: a note for the seed cell, where a seed was trained twice]
 RUNS = [
     ("DSAC (dsac_tuned)", 0, "4e6", G / "dsac_tuned_seed0/heldout_metrics.json", G / "dsac_tuned_seed0/long_route_metrics.json"),
     ("DSAC-H, paper config (dsach)", 0, "4e6", R / "full_budget/heldout_metrics.json", None),
@@ -46,11 +47,11 @@ RUNS = [
     ("DSAC (dsac_tuned)", 1, "4e6", G / "dsac_tuned_seed1/heldout_metrics.json", G / "dsac_tuned_seed1/long_route_metrics.json"),
     # seed 1 did not reach 4e6 by the time fixed in plan.txt (15:20 UTC): its last checkpoint before
     # it, 3.2e6 (the 3.6e6 one came 3 s after the time: EXTRA)
-    ("DSAC-H, tuned (dsach_tuned)", 1, "3.2e6", G / "dsach_tuned_seed1/heldout_metrics_3.2e6.json", G / "dsach_tuned_seed1/long_route_metrics_3.2e6.json"),
+    ("DSAC-H, tuned (dsach_tuned)", 1, "3.2e6", G / "dsach_tuned_seed1/heldout_metrics_3.2e6.json", G / "dsach_tuned_seed1/long_route_metrics_3.2e6.json", "first run"),
 ]  # fmt: skip
 # scored outside plan.txt's rule: shown in the per-run table, never pooled
 EXTRA = [
-    ("DSAC-H, tuned (dsach_tuned), outside plan.txt's rule", 1, "3.6e6", G / "dsach_tuned_seed1/heldout_metrics_3.6e6.json", G / "dsach_tuned_seed1/long_route_metrics_3.6e6.json"),
+    ("DSAC-H, tuned (dsach_tuned), outside plan.txt's rule", 1, "3.6e6", G / "dsach_tuned_seed1/heldout_metrics_3.6e6.json", G / "dsach_tuned_seed1/long_route_metrics_3.6e6.json", "first run"),
 ]  # fmt: skip
 REFERENCES = [
     ("shipped DSAC-H (ow4 seed 2: the tuned run fine-tuned, with driver demonstrations)", "-", "5.9e6", R / "demonstrations/ow4_seed2/heldout_short_metrics.json", R / "demonstrations/ow4_seed2/heldout_long_metrics.json"),
@@ -67,9 +68,9 @@ def read(path: Path | None) -> dict | None:
     return json.loads(path.read_text()) if path is not None and path.is_file() else None
 
 
-def row(arm: str, seed: int | str, steps: str, short: dict | None, long: dict | None) -> str:
-    """One table row; "-" for an evaluation that is missing."""
-    cells = [arm, str(seed), steps]
+def row(arm: str, seed: int | str, steps: str, short: dict | None, long: dict | None, note: str = "") -> str:
+    """One table row; "-" for an evaluation that is missing; ``note`` goes into the seed cell."""
+    cells = [arm, f"{seed} ({note})" if note else str(seed), steps]
     if short is None:
         cells += ["-"] * 6
     else:
@@ -111,7 +112,7 @@ def pooled(runs=RUNS, min_steps: float = 4e6) -> dict[str, dict]:
     ``min_steps`` env steps: scenarios, collisions, arrivals, the seeds with their env steps; the
     long route's collisions and km (None unless every seed has its long route)."""
     last: dict[tuple[str, int | str], tuple] = {}
-    for arm, seed, steps, s, lr in runs:
+    for arm, seed, steps, s, lr, *_ in runs:
         short = read(s)
         if short is None or float(steps) < min_steps:
             continue
@@ -157,7 +158,7 @@ def pooled_table(runs=RUNS, chosen: str = "DSAC-H, tuned (dsach_tuned)", min_ste
 
 def table(runs=RUNS, references=REFERENCES) -> str:
     lines = [HEADER]
-    lines += [row(arm, seed, steps, read(s), read(lr)) for arm, seed, steps, s, lr in [*runs, *references]]
+    lines += [row(arm, seed, steps, read(s), read(lr), *note) for arm, seed, steps, s, lr, *note in [*runs, *references]]
     return "\n".join(lines)
 
 
