@@ -48,6 +48,9 @@ RUNS = [
     # seed 1 did not reach 4e6 by the time fixed in plan.txt (15:20 UTC): its last checkpoint before
     # it, 3.2e6 (the 3.6e6 one came 3 s after the time: EXTRA)
     ("DSAC-H, tuned (dsach_tuned)", 1, "3.2e6", G / "dsach_tuned_seed1/heldout_metrics_3.2e6.json", G / "dsach_tuned_seed1/long_route_metrics_3.2e6.json", "first run"),
+    # twenty-fourth session: the first run's files were lost, seed 1 trained again from scratch with
+    # 2 threads (plan.txt); at 4e6 it is seed 1's last scored model in both pooled tables
+    ("DSAC-H, tuned (dsach_tuned)", 1, "4e6", G / "dsach_tuned_seed1_run2/heldout_metrics.json", G / "dsach_tuned_seed1_run2/long_route_metrics.json", "second run"),
 ]  # fmt: skip
 # scored outside plan.txt's rule: shown in the per-run table, never pooled
 EXTRA = [
