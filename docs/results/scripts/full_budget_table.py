@@ -51,6 +51,9 @@ RUNS = [
     # twenty-fourth session: the first run's files were lost, seed 1 trained again from scratch with
     # 2 threads (plan.txt); at 4e6 it is seed 1's last scored model in both pooled tables
     ("DSAC-H, tuned (dsach_tuned)", 1, "4e6", G / "dsach_tuned_seed1_run2/heldout_metrics.json", G / "dsach_tuned_seed1_run2/long_route_metrics.json", "second run"),
+    # twenty-fifth session: from scratch, alone with 2 threads, to 4e6 (plan.txt); it waits (4.6 m/s),
+    # so its long route is its first 10 routes, as seed 0's
+    ("DSACLag (dsaclag_tuned; long route: its first 10 routes)", 1, "4e6", G / "dsaclag_tuned_seed1/heldout_metrics_4e6.json", G / "dsaclag_tuned_seed1/long_route_10_metrics_4e6.json"),
 ]  # fmt: skip
 # scored outside plan.txt's rule: shown in the per-run table, never pooled
 EXTRA = [
