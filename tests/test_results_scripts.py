@@ -570,3 +570,29 @@ def test_full_budget_pooled_table_sums_seeds_at_the_budget_and_tests_against_the
     arms = fb.pooled(runs, min_steps=3.6e6)
     assert sorted(arms["B"]["seeds"]) == [(0, "4e6"), (1, "3.6e6"), (2, "4e6")] and arms["B"]["collisions"] == 18
     assert arms["B"]["n"] == 150 and arms["B"]["arrivals"] == 75
+
+
+def test_multiplier_phases_on_a_hand_made_progress_csv(tmp_path):
+    mp = _load("multiplier_phases")
+    path = tmp_path / "progress.csv"
+    # SB3 writes empty cells where a key was not logged; the row without an episode cost is skipped
+    path.write_text(
+        "time/total_timesteps,train/episode_cost,train/lagrange_multiplier\n"
+        "100,300,1.5\n200,100,2.5\n300,,\n1000,20,9\n2000,40,8\n"
+    )
+    p = mp.phases(mp.read_progress(path), early=250, late=1000, cost_limit=25)
+    assert p["early_cost"] == pytest.approx(200.0)
+    assert p["early_lambda_end"] == 2.5
+    assert p["late_cost"] == pytest.approx(30.0)
+    assert p["late_share_below"] == pytest.approx(0.5)
+    assert p["late_lambda"] == (9.0, 8.0)
+    # a resumed run's two files are read as one run
+    second = tmp_path / "progress_resumed.csv"
+    second.write_text("time/total_timesteps,train/episode_cost,train/lagrange_multiplier\n3000,0,7\n")
+    assert mp.table({"0": [path, second]}, 250, 1000, 25).splitlines()[-1] == "| 0 | 200 | 2 | 20 (67 %) | 9 -> 7 |"
+    with pytest.raises(ValueError, match="no logged episode cost"):
+        mp.phases(mp.read_progress(path), early=50, late=1000, cost_limit=25)
+    other = tmp_path / "other.csv"
+    other.write_text("time/total_timesteps,train/actor_loss\n100,1\n")
+    with pytest.raises(ValueError, match="not a DSACLag progress.csv"):
+        mp.read_progress(other)
