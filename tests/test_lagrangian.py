@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from sb3_dsach.dsaclag.lagrangian import LagrangeMultiplier, PIDLagrangian
+from sb3_dsach.dsaclag.lagrangian import LagrangeMultiplier, PIDLagrangian, adam_step
 
 
 @pytest.mark.parametrize("make", [lambda: LagrangeMultiplier(10.0, lr=0.1), lambda: PIDLagrangian(10.0, 0.1, 0.1, 0.1)])
@@ -67,3 +67,55 @@ def test_bad_cost_and_gains_raise():
         PIDLagrangian(1.0, kd=-1.0)
     with pytest.raises(ValueError, match="ema_alpha"):
         PIDLagrangian(1.0, ema_alpha=0.0)
+
+
+def test_adam_step_is_torch_adam():
+    torch = pytest.importorskip("torch")
+    x = torch.nn.Parameter(torch.tensor(0.5, dtype=torch.float64))
+    opt = torch.optim.Adam([x], lr=0.01)
+    value, m, v = 0.5, 0.0, 0.0
+    for t, grad in enumerate([3.0, -1.0, 200.0, 0.0, -5.0], start=1):
+        x.grad = torch.tensor(grad, dtype=torch.float64)
+        opt.step()
+        delta, m, v = adam_step(grad, m, v, t, lr=0.01)
+        value += delta
+        assert value == pytest.approx(x.item(), abs=1e-12)
+
+
+def test_adam_multiplier_is_omnisafes_lagrange():
+    """OmniSafe's Lagrange: Adam on the loss -lambda (J_c - d), then clamped to [0, upper bound]."""
+    torch = pytest.importorskip("torch")
+    lam_param = torch.nn.Parameter(torch.tensor(0.001, dtype=torch.float64))
+    opt = torch.optim.Adam([lam_param], lr=0.05)
+    ours = LagrangeMultiplier(25.0, lr=0.05, init=0.001, max_value=0.3, optimizer="adam")
+    for cost in [220.0, 180.0, 30.0, 10.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 26.0, 300.0, 300.0, 300.0, 300.0]:
+        opt.zero_grad()
+        (-lam_param * (cost - 25.0)).backward()
+        opt.step()
+        lam_param.data.clamp_(0.0, 0.3)
+        assert ours.update(cost) == pytest.approx(lam_param.item(), abs=1e-12)
+
+
+def test_adam_steps_do_not_scale_with_the_violation():
+    big, small = (LagrangeMultiplier(10.0, lr=0.01, optimizer="adam") for _ in range(2))
+    for _ in range(50):
+        big.update(10_000.0)
+        small.update(10.1)
+    assert big.value == pytest.approx(small.value, rel=1e-4)
+    assert big.value == pytest.approx(50 * 0.01, rel=1e-3)
+    sgd = LagrangeMultiplier(10.0, lr=0.01)
+    for _ in range(50):
+        sgd.update(10_000.0)
+    assert sgd.value == pytest.approx(50 * 0.01 * 9990.0)
+
+
+def test_multiplier_pickled_before_the_optimizer_option_steps_as_sgd():
+    lam = LagrangeMultiplier(5.0, lr=0.5, init=1.0)
+    for name in ("optimizer", "steps", "m", "v"):  # what an older pickle lacks
+        del lam.__dict__[name]
+    assert lam.update(7.0) == pytest.approx(1.0 + 0.5 * 2.0)
+
+
+def test_bad_optimizer_raises():
+    with pytest.raises(ValueError, match="optimizer"):
+        LagrangeMultiplier(1.0, optimizer="newton")

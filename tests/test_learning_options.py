@@ -231,3 +231,20 @@ def test_tuned_baseline_entries_share_the_tuned_dsach_fixes(base):
     model = algorithm_class(base)(env=pendulum(), **kwargs)
     assert model.replay_buffer.priority_indicator == "abs_td" and model.replay_buffer.priority_exponent == 0.6
     assert model.actor_importance_weights is True and model.target_update_schedule == "critic"
+
+
+def test_omnisafe_lagrangian_entry_is_the_tuned_entry_with_omnisafes_multiplier():
+    import yaml
+
+    from sb3_dsach.workflow.training import prepare_hyperparams, read_hyperparams, resolve_conf_file
+    from sb3_dsach.zoo_configs import conf_file
+
+    tuned = yaml.safe_load(conf_file("dsaclag_tuned").read_text())["multilane-v0"]
+    omnisafe = yaml.safe_load(conf_file("dsaclag_omnisafe").read_text())["multilane-v0"]
+    changed = {key for key in tuned.keys() | omnisafe.keys() if tuned.get(key, "absent") != omnisafe.get(key, "absent")}
+    assert changed == {"lagrangian_optimizer", "lagrangian_lr", "lagrangian_init", "lagrangian_window"}
+    kwargs = prepare_hyperparams(read_hyperparams(resolve_conf_file("dsaclag_omnisafe"), "multilane-v0")).algo_kwargs
+    kwargs = {**kwargs, "buffer_size": 64, "learning_starts": 64, "policy_kwargs": dict(net_arch=[16])}
+    model = DSACLag(env=pendulum(), **kwargs)
+    lam = model.lagrangian
+    assert (lam.optimizer, lam.lr, lam.value, model._finished_episode_costs.maxlen) == ("adam", 0.001, 0.001, 50)

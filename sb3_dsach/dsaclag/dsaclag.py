@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections import deque
 from typing import Any, TypeVar
 
 import numpy as np
@@ -12,7 +13,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
 from sb3_dsach.dsac.cost_critics import CostCriticDSAC
 from sb3_dsach.dsac.dsac import weighted_mean
 from sb3_dsach.dsac.policies import DSACHPolicy
-from sb3_dsach.dsaclag.lagrangian import LagrangeMultiplier, PIDLagrangian
+from sb3_dsach.dsaclag.lagrangian import LAGRANGIAN_OPTIMIZERS, LagrangeMultiplier, PIDLagrangian
 from sb3_dsach.replay.cost_buffers import costs_from_infos
 
 __all__ = ["DSACLag"]
@@ -27,8 +28,10 @@ class DSACLag(CostCriticDSAC):
     Lagrangian safe DSAC: the reward and cost critics of :class:`~sb3_dsach.DSACH`, and the
     actor loss ``alpha log pi + (-Q_r + lambda_L Q_c) / (1 + lambda_L)`` with a multiplier
     ``lambda_L >= 0`` learned by dual ascent on ``J_c - cost_limit``, ``J_c`` the mean cost
-    of the episodes finished since the last update (OmniSafe's and FSRL's ``SACLag``), or
-    by the PID-Lagrangian controller of Stooke et al. (2020) with ``lagrangian_method="pid"``.
+    of the episodes finished since the last update (FSRL's ``SACLag``), or by the
+    PID-Lagrangian controller of Stooke et al. (2020) with ``lagrangian_method="pid"``.
+    OmniSafe's ``SACLag`` rule is ``lagrangian_optimizer="adam", lagrangian_window=50``:
+    an Adam step at every gradient update on the mean cost of the last 50 episodes.
     Dividing the Q terms by ``1 + lambda_L`` keeps the actor's step size bounded as ``lambda_L``
     grows; the entropy term is not divided, so the automatic temperature does not have to
     climb with ``lambda_L`` to keep the policy's entropy at its target (with the whole loss
@@ -45,6 +48,11 @@ class DSACLag(CostCriticDSAC):
     :param lagrangian_init: initial multiplier ``lambda_L >= 0``
     :param pid_gains: ``(kp, ki, kd)`` of the ``"pid"`` rule
     :param lagrangian_max: optional upper bound on ``lambda_L``
+    :param lagrangian_optimizer: the ``"dual"`` rule's step: ``"sgd"`` (``lr`` times the
+        violation) or ``"adam"`` (OmniSafe's: Adam on ``-lambda_L (J_c - cost_limit)``)
+    :param lagrangian_window: ``J_c`` is the mean cost of the last this many finished episodes,
+        and the multiplier is updated at every gradient update (OmniSafe: 50); ``None``: the
+        episodes finished since the last update, updated only when some have finished
     :param scale_entropy: also divide the entropy term by ``1 + lambda_L`` (the whole loss, as
         sb3_dsach <= 0.3 did); default False
     """
@@ -61,6 +69,8 @@ class DSACLag(CostCriticDSAC):
         lagrangian_init: float = 0.0,
         pid_gains: tuple[float, float, float] = (0.05, 0.01, 0.01),
         lagrangian_max: float | None = None,
+        lagrangian_optimizer: str = "sgd",
+        lagrangian_window: int | None = None,
         scale_entropy: bool = False,
         _init_setup_model: bool = True,
         **kwargs: Any,
@@ -73,18 +83,36 @@ class DSACLag(CostCriticDSAC):
         self.lagrangian_init = lagrangian_init
         self.pid_gains = tuple(pid_gains)
         self.lagrangian_max = lagrangian_max
+        self.lagrangian_optimizer = lagrangian_optimizer
+        self.lagrangian_window = lagrangian_window
         if _init_setup_model:
             self._setup_model()
 
     def _setup_model(self) -> None:
         if not isinstance(self.scale_entropy, (bool, np.bool_)):
             raise ValueError(f"scale_entropy must be True or False, got {self.scale_entropy!r}")
+        window = self.lagrangian_window
+        integer = isinstance(window, (int, np.integer)) and not isinstance(window, bool)
+        if window is not None and not (integer and window >= 1):
+            raise ValueError(f"lagrangian_window must be an integer >= 1 or None, got {window!r}")
+        if self.lagrangian_optimizer not in LAGRANGIAN_OPTIMIZERS:
+            raise ValueError(
+                f"lagrangian_optimizer must be one of {LAGRANGIAN_OPTIMIZERS}, got {self.lagrangian_optimizer!r}"
+            )
+        if self.lagrangian_method == "pid" and self.lagrangian_optimizer != "sgd":
+            raise ValueError(f"lagrangian_optimizer={self.lagrangian_optimizer!r} is for the 'dual' rule, not 'pid'")
         super()._setup_model()
         if getattr(self, "lagrangian", None) is not None:  # restored by load(): keep its state
+            # (files saved before lagrangian_window existed hold a list)
+            self._finished_episode_costs = deque(getattr(self, "_finished_episode_costs", ()), maxlen=window)
             return
         if self.lagrangian_method == "dual":
             self.lagrangian: LagrangeMultiplier | PIDLagrangian = LagrangeMultiplier(
-                self.cost_limit, lr=self.lagrangian_lr, init=self.lagrangian_init, max_value=self.lagrangian_max
+                self.cost_limit,
+                lr=self.lagrangian_lr,
+                init=self.lagrangian_init,
+                max_value=self.lagrangian_max,
+                optimizer=self.lagrangian_optimizer,
             )
         elif self.lagrangian_method == "pid":
             if len(self.pid_gains) != 3:
@@ -96,7 +124,7 @@ class DSACLag(CostCriticDSAC):
         else:
             raise ValueError(f"lagrangian_method must be one of {LAGRANGIAN_METHODS}, got {self.lagrangian_method!r}")
         self._running_episode_cost = np.zeros(self.n_envs)
-        self._finished_episode_costs: list[float] = []
+        self._finished_episode_costs: deque[float] = deque(maxlen=window)
 
     # ------------------------------------------------------------ episode costs
     def _update_info_buffer(self, infos: list[dict[str, Any]], dones: np.ndarray | None = None) -> None:
@@ -112,7 +140,8 @@ class DSACLag(CostCriticDSAC):
     def _update_multiplier(self) -> None:
         if self._finished_episode_costs:
             episode_cost = float(np.mean(self._finished_episode_costs))
-            self._finished_episode_costs.clear()
+            if self._finished_episode_costs.maxlen is None:  # no window: each episode counts once
+                self._finished_episode_costs.clear()
             self.lagrangian.update(episode_cost)
             self.logger.record("train/episode_cost", episode_cost)
         self.logger.record("train/lagrange_multiplier", self.lagrangian.value)

@@ -4,8 +4,10 @@ Both rules see one number per update, the measured constraint value ``J_c`` (the
 episode cost of the episodes finished since the last update), and move the multiplier
 ``lambda_L >= 0`` against the violation ``J_c - cost_limit``:
 
-* :class:`LagrangeMultiplier`, plain dual (gradient) ascent as in OmniSafe's and
-  FSRL's ``SACLag``:  ``lambda <- max(0, lambda + lr * (J_c - d))``;
+* :class:`LagrangeMultiplier`, dual (gradient) ascent as in FSRL's ``SACLag``:
+  ``lambda <- max(0, lambda + lr * (J_c - d))``; or, with ``optimizer="adam"``, OmniSafe's
+  ``SACLag`` rule: Adam steps on the loss ``-lambda * (J_c - d)`` (:func:`adam_step`), whose
+  steps are about ``lr`` in size whatever the size of the violation, as large down as up;
 * :class:`PIDLagrangian`, the PID controller of Stooke, Achiam & Abbeel (ICML 2020),
   also offered by OmniSafe (``CPPOPID``) and FSRL: an integral term that is exactly
   the dual ascent above, plus a proportional and a derivative term on smoothed
@@ -51,25 +53,67 @@ class _Multiplier:
         vars(self).update(state)
 
 
+LAGRANGIAN_OPTIMIZERS = ("sgd", "adam")
+
+
+def adam_step(
+    grad: float, m: float, v: float, t: int, lr: float, betas: tuple[float, float] = (0.9, 0.999), eps: float = 1e-8
+) -> tuple[float, float, float]:
+    """One step of Adam (Kingma & Ba 2015; ``torch.optim.Adam``'s defaults) on a scalar: the
+    gradient ``grad`` at step ``t >= 1`` and the moments ``m``, ``v`` before it; returns the
+    change of the parameter and the new moments ``(delta, m, v)``."""
+    b1, b2 = betas
+    m = b1 * m + (1.0 - b1) * grad
+    v = b2 * v + (1.0 - b2) * grad * grad
+    m_hat, v_hat = m / (1.0 - b1**t), v / (1.0 - b2**t)
+    return -lr * m_hat / (math.sqrt(v_hat) + eps), m, v
+
+
 class LagrangeMultiplier(_Multiplier):
-    """Projected dual ascent ``lambda <- max(0, lambda + lr (J_c - cost_limit))``.
+    """Projected dual ascent on ``J_c - cost_limit``.
+
+    ``optimizer="sgd"``: ``lambda <- lambda + lr (J_c - cost_limit)``, a step in proportion to
+    the violation (FSRL). ``optimizer="adam"``: an Adam step (:func:`adam_step`) on the loss
+    ``-lambda (J_c - cost_limit)``, whose gradient is ``-(J_c - cost_limit)``, as OmniSafe's
+    ``Lagrange`` does with ``lambda_optimizer="Adam"``. Either way then projected onto
+    ``[0, max_value]``.
 
     :param cost_limit: the constraint threshold ``d`` on the mean episode cost.
     :param lr: step size of the ascent.
     :param init: initial multiplier (>= 0).
     :param max_value: optional upper bound on the multiplier (``None``: unbounded).
+    :param optimizer: ``"sgd"`` or ``"adam"``.
     """
 
-    def __init__(self, cost_limit: float, lr: float = 0.01, init: float = 0.0, max_value: float | None = None):
+    # class defaults: a multiplier pickled before the ``optimizer`` option existed loads as "sgd"
+    optimizer, steps, m, v = "sgd", 0, 0.0, 0.0
+
+    def __init__(
+        self,
+        cost_limit: float,
+        lr: float = 0.01,
+        init: float = 0.0,
+        max_value: float | None = None,
+        optimizer: str = "sgd",
+    ):
         super().__init__(cost_limit, init, max_value)
         if not (math.isfinite(lr) and lr > 0):
             raise ValueError(f"lagrangian lr must be finite and > 0, got {lr!r}")
+        if optimizer not in LAGRANGIAN_OPTIMIZERS:
+            raise ValueError(f"lagrangian optimizer must be one of {LAGRANGIAN_OPTIMIZERS}, got {optimizer!r}")
         self.lr = float(lr)
+        self.optimizer = optimizer
+        self.steps, self.m, self.v = 0, 0.0, 0.0  # Adam's step count and moments
 
     def update(self, episode_cost: float) -> float:
         """One ascent step on the measured mean episode cost; returns the new multiplier."""
         violation = _check_finite("episode cost", episode_cost) - self.cost_limit
-        self.value = self._project(self.value + self.lr * violation)
+        if self.optimizer == "adam":
+            self.steps += 1
+            delta, self.m, self.v = adam_step(-violation, self.m, self.v, self.steps, self.lr)
+        else:
+            delta = self.lr * violation
+        self.value = self._project(self.value + delta)
         return self.value
 
 
