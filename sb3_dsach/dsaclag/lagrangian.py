@@ -1,7 +1,7 @@
 """Lagrange-multiplier update rules for the Lagrangian safe-RL baseline (DSACLag).
 
-Both rules see one number per update, the measured constraint value ``J_c`` (the mean
-episode cost of the episodes finished since the last update), and move the multiplier
+Both rules see one number per update, the measured constraint value ``J_c`` (a mean
+episode cost: DSACLag's ``lagrangian_window`` says of which episodes), and move the multiplier
 ``lambda_L >= 0`` against the violation ``J_c - cost_limit``:
 
 * :class:`LagrangeMultiplier`, dual (gradient) ascent as in FSRL's ``SACLag``:
