@@ -524,6 +524,10 @@ def test_full_budget_table_rows_from_metrics_files_and_dashes_for_missing_ones(t
     assert lines[4] == "| A | 1 (second run) | 4e6 | 0.90 | 3 | 0.04 | 158 | 9.0 | 0.200 | - | - |"
     assert fb.pooled(runs)["A"]["seeds"] == [(0, "4e6"), (1, "4e6")]  # the note does not split the seed
     assert all(line.count("|") == 12 for line in lines)
+    # a policy that stands still: km below 10 with one decimal, not "0 in 0"
+    assert fb.row("C", 0, "4e6", None, {**long, "collisions": 0, "km_driven": 0.451, "collisions_per_1000km": 0.0}).endswith(
+        "| 0 in 0.5 (0.0) |"
+    )
 
 
 def test_full_budget_tests_match_fisher_and_the_binomial_and_refuse_zero_km():

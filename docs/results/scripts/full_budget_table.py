@@ -54,6 +54,10 @@ RUNS = [
     # twenty-fifth session: from scratch, alone with 2 threads, to 4e6 (plan.txt); it waits (4.6 m/s),
     # so its long route is its first 10 routes, as seed 0's
     ("DSACLag (dsaclag_tuned; long route: its first 10 routes)", 1, "4e6", G / "dsaclag_tuned_seed1/heldout_metrics_4e6.json", G / "dsaclag_tuned_seed1/long_route_10_metrics_4e6.json"),
+    # twenty-fifth and twenty-sixth sessions: from scratch to 4e5, resumed from that checkpoint to 4e6
+    # (plan.txt); it waits (0.67 m/s), so its long route is its first 10 routes (the seed cell says so;
+    # seed 0 has no long route, so the arm has none pooled)
+    ("DSAC-H, paper config (dsach)", 1, "4e6", G / "dsach_seed1/heldout_metrics.json", G / "dsach_seed1/long_route_10_metrics.json", "long route: its first 10 routes"),
 ]  # fmt: skip
 # scored outside plan.txt's rule: shown in the per-run table, never pooled
 EXTRA = [
@@ -72,6 +76,11 @@ HEADER = (
 
 def read(path: Path | None) -> dict | None:
     return json.loads(path.read_text()) if path is not None and path.is_file() else None
+
+
+def _km(km: float) -> str:
+    """km driven for a table cell: whole km, one decimal below 10 km (a policy that stands still)."""
+    return f"{km:.0f}" if km >= 10 else f"{km:.1f}"
 
 
 def row(arm: str, seed: int | str, steps: str, short: dict | None, long: dict | None, note: str = "") -> str:
@@ -93,7 +102,7 @@ def row(arm: str, seed: int | str, steps: str, short: dict | None, long: dict | 
     else:
         cells += [
             f"{long['arrival_rate']:.2f}",
-            f"{long['collisions']} in {long['km_driven']:.0f} ({long['collisions_per_1000km']:.1f})",
+            f"{long['collisions']} in {_km(float(long['km_driven']))} ({long['collisions_per_1000km']:.1f})",
         ]
     return "| " + " | ".join(cells) + " |"
 
