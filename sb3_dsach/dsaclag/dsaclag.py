@@ -11,7 +11,7 @@ import torch as th
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
 
 from sb3_dsach.dsac.cost_critics import CostCriticDSAC
-from sb3_dsach.dsac.dsac import weighted_mean
+from sb3_dsach.dsac.dsac import _check_int, weighted_mean
 from sb3_dsach.dsac.policies import DSACHPolicy
 from sb3_dsach.dsaclag.lagrangian import LAGRANGIAN_OPTIMIZERS, LagrangeMultiplier, PIDLagrangian
 from sb3_dsach.replay.cost_buffers import costs_from_infos
@@ -92,9 +92,8 @@ class DSACLag(CostCriticDSAC):
         if not isinstance(self.scale_entropy, (bool, np.bool_)):
             raise ValueError(f"scale_entropy must be True or False, got {self.scale_entropy!r}")
         window = self.lagrangian_window
-        integer = isinstance(window, (int, np.integer)) and not isinstance(window, bool)
-        if window is not None and not (integer and window >= 1):
-            raise ValueError(f"lagrangian_window must be an integer >= 1 or None, got {window!r}")
+        if window is not None:
+            _check_int("lagrangian_window", window, minimum=1)
         if self.lagrangian_optimizer not in LAGRANGIAN_OPTIMIZERS:
             raise ValueError(
                 f"lagrangian_optimizer must be one of {LAGRANGIAN_OPTIMIZERS}, got {self.lagrangian_optimizer!r}"
