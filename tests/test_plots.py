@@ -15,6 +15,7 @@ from sb3_dsach.workflow.plots import (
     plot_statistics,
     plot_training_curves,
     read_eval_curve,
+    training_curves_figure,
 )
 
 
@@ -65,6 +66,27 @@ def test_training_curves_png(tmp_path):
         main(["curves", str(runs[0]), str(runs[1]), "--labels", "x", "--out", str(out)])
     with pytest.raises(FileNotFoundError, match="eval_curve.csv"):
         plot_training_curves([tmp_path / "missing"], None, out)
+
+
+def test_training_curves_one_legend_below_the_panels(tmp_path):
+    """Many arms: one figure legend outside both panels (none inside a panel), one entry per line
+    and per band, and the figure taller by the legend's rows."""
+    labels = [f"arm {i}" for i in range(5) for _ in range(2)]
+    curves = []
+    for i, label in enumerate(labels):
+        write_curve(tmp_path / f"r{i}", [0, 10, 20], [0.1 * (i % 3)] * 3, [0.0, 0.1, 0.2])
+        curves.append(read_eval_curve(tmp_path / f"r{i}"))
+    fig = training_curves_figure(curves, labels)
+    try:
+        assert len(fig.legends) == 1 and all(ax.get_legend() is None for ax in fig.axes)
+        assert len(fig.legends[0].get_texts()) == 10  # 5 means + 5 min-max bands
+        fig.canvas.draw()
+        legend_box = fig.legends[0].get_window_extent()
+        for ax in fig.axes:  # below the panels, their tick labels and axis labels
+            assert legend_box.y1 <= ax.get_tightbbox(fig.canvas.get_renderer()).y0
+        assert fig.get_figheight() > 4.2
+    finally:
+        fig.clf()
 
 
 def synthetic_eval(tmp_path, n_steps=600):

@@ -154,23 +154,25 @@ def group_curves(
     return out
 
 
-def plot_training_curves(
-    run_dirs: Sequence[PathLike],
-    labels: Sequence[str] | None = None,
-    out: PathLike = "training_curves.png",
+def training_curves_figure(
+    curves: Sequence[dict[str, np.ndarray]],
+    labels: Sequence[str],
     band: str = "minmax",
     title: str | None = None,
-) -> str:
-    """Arrival rate and collision rate vs environment steps, one line (+ band) per label."""
+):
+    """The figure of ``plot_training_curves`` from curves already read (``read_eval_curve``).
+
+    One legend for both panels, below them, so that it covers no curve however many arms there are.
+    """
     plt = _pyplot()
-    labels = list(labels) if labels else [os.path.basename(os.path.normpath(os.fspath(d))) for d in run_dirs]
-    curves = [read_eval_curve(d) for d in run_dirs]
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    groups = {key: group_curves(curves, labels, key, band) for key in ("arrival_rate", "collision_rate")}
+    n_entries = sum(1 + (int(g["n_runs"]) > 1) for g in groups["arrival_rate"].values())
+    ncols = 2 if n_entries > 4 else n_entries
+    legend_rows = -(-n_entries // ncols)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2 + 0.22 * legend_rows), layout="constrained")
     band_name = "min-max" if band == "minmax" else "$\\pm$1 std"
-    for ax, (key, name) in zip(
-        axes, (("arrival_rate", "Arrival rate"), ("collision_rate", "Collision rate"))
-    ):
-        for i, (label, g) in enumerate(group_curves(curves, labels, key, band).items()):
+    for ax, (key, name) in zip(axes, (("arrival_rate", "Arrival rate"), ("collision_rate", "Collision rate"))):
+        for i, (label, g) in enumerate(groups[key].items()):
             color = f"C{i}"
             n = int(g["n_runs"])
             ax.plot(
@@ -191,9 +193,24 @@ def plot_training_curves(
         ax.set_ylim(-0.03, 1.03)
         ax.set_title(f"{name} on validation scenarios (held out)")
         ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
         ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 3))
+    handles, names = axes[0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside lower center", ncols=ncols, fontsize=8)
     fig.suptitle(title or "Training curves (evaluation during training)")
+    return fig
+
+
+def plot_training_curves(
+    run_dirs: Sequence[PathLike],
+    labels: Sequence[str] | None = None,
+    out: PathLike = "training_curves.png",
+    band: str = "minmax",
+    title: str | None = None,
+) -> str:
+    """Arrival rate and collision rate vs environment steps, one line (+ band) per label."""
+    plt = _pyplot()
+    labels = list(labels) if labels else [os.path.basename(os.path.normpath(os.fspath(d))) for d in run_dirs]
+    fig = training_curves_figure([read_eval_curve(d) for d in run_dirs], labels, band, title)
     out = os.fspath(out)
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     fig.savefig(out, dpi=120)

@@ -58,6 +58,10 @@ RUNS = [
     # (plan.txt); it waits (0.67 m/s), so its long route is its first 10 routes (the seed cell says so;
     # seed 0 has no long route, so the arm has none pooled)
     ("DSAC-H, paper config (dsach)", 1, "4e6", G / "dsach_seed1/heldout_metrics.json", G / "dsach_seed1/long_route_10_metrics.json", "long route: its first 10 routes"),
+    # a second DSACLag arm, pre-registered in plan.txt (19:14 UTC, twenty-sixth session): OmniSafe's
+    # multiplier rule; seed 0 from scratch to 8e5, resumed from that checkpoint to 4e6 in the
+    # twenty-seventh session; it drives at 5.8 m/s, so its long route is all 50 routes
+    ("DSACLag, OmniSafe's multiplier (dsaclag_omnisafe)", 0, "4e6", G / "dsaclag_omnisafe_seed0/heldout_metrics.json", G / "dsaclag_omnisafe_seed0/long_route_metrics.json"),
 ]  # fmt: skip
 # scored outside plan.txt's rule: shown in the per-run table, never pooled
 EXTRA = [
