@@ -73,7 +73,7 @@ def test_training_curves_one_legend_below_the_panels(tmp_path):
     and per band, and the figure taller by the legend's rows."""
     labels = [f"arm {i}" for i in range(5) for _ in range(2)]
     curves = []
-    for i, label in enumerate(labels):
+    for i in range(len(labels)):
         write_curve(tmp_path / f"r{i}", [0, 10, 20], [0.1 * (i % 3)] * 3, [0.0, 0.1, 0.2])
         curves.append(read_eval_curve(tmp_path / f"r{i}"))
     fig = training_curves_figure(curves, labels)

@@ -171,7 +171,9 @@ def training_curves_figure(
     legend_rows = -(-n_entries // ncols)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2 + 0.22 * legend_rows), layout="constrained")
     band_name = "min-max" if band == "minmax" else "$\\pm$1 std"
-    for ax, (key, name) in zip(axes, (("arrival_rate", "Arrival rate"), ("collision_rate", "Collision rate"))):
+    for ax, (key, name) in zip(
+        axes, (("arrival_rate", "Arrival rate"), ("collision_rate", "Collision rate"))
+    ):
         for i, (label, g) in enumerate(groups[key].items()):
             color = f"C{i}"
             n = int(g["n_runs"])
