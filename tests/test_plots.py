@@ -76,6 +76,8 @@ def test_training_curves_one_legend_below_the_panels(tmp_path):
     for i in range(len(labels)):
         write_curve(tmp_path / f"r{i}", [0, 10, 20], [0.1 * (i % 3)] * 3, [0.0, 0.1, 0.2])
         curves.append(read_eval_curve(tmp_path / f"r{i}"))
+    import matplotlib.pyplot
+
     fig = training_curves_figure(curves, labels)
     try:
         assert len(fig.legends) == 1 and all(ax.get_legend() is None for ax in fig.axes)
@@ -86,7 +88,9 @@ def test_training_curves_one_legend_below_the_panels(tmp_path):
             assert legend_box.y1 <= ax.get_tightbbox(fig.canvas.get_renderer()).y0
         assert fig.get_figheight() > 4.2
     finally:
-        fig.clf()
+        matplotlib.pyplot.close(fig)
+    with pytest.raises(ValueError, match="no runs to plot"):
+        training_curves_figure([], [])
 
 
 def synthetic_eval(tmp_path, n_steps=600):

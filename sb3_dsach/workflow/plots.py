@@ -164,6 +164,8 @@ def training_curves_figure(
 
     One legend for both panels, below them, so that it covers no curve however many arms there are.
     """
+    if not curves:
+        raise ValueError("no runs to plot: give at least one eval_curve.csv")
     plt = _pyplot()
     groups = {key: group_curves(curves, labels, key, band) for key in ("arrival_rate", "collision_rate")}
     n_entries = sum(1 + (int(g["n_runs"]) > 1) for g in groups["arrival_rate"].values())
