@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import json
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -22,6 +24,7 @@ from sb3_dsach.workflow.demonstrations import (
     demonstration_seed,
 )
 from sb3_dsach.workflow.evaluation.scenarios import HELD_OUT_SEED_BASE
+from sb3_dsach.workflow.checkpoint import find_latest_checkpoint, load_checkpoint, save_checkpoint
 from sb3_dsach.workflow.training import main
 
 CONFIG = {"cost_weights": {"rho_sg": 60.0, "d_sg": 30.0}}
@@ -108,16 +111,53 @@ def test_train_demonstrations_fills_the_buffer_before_learning(tmp_path, capsys)
     assert "demonstrations: 30" in (out / "config.yml").read_text()
 
 
-def test_a_resumed_run_gets_its_behaviour_cloning_demonstrations_again(tmp_path, capsys):
-    out = tmp_path / "run"
-    args = ["--algo", "dsach", "--env", "multilane-v0", "--demonstrations", "20", "--out", str(out),
+def _resume_args(out) -> list[str]:
+    return ["--algo", "dsach", "--env", "multilane-v0", "--demonstrations", "20", "--out", str(out),
             "--checkpoint-freq", "20", "--no-tensorboard", "--verbose", "0",
             "-params", "n_envs:2", "learning_starts:10", "buffer_size:500", "batch_size:16",
             "policy_kwargs:dict(net_arch=[16])", "demonstration_weight:1.0", "policy_delay:1"]  # fmt: skip
+
+
+def test_a_resumed_run_gets_its_cloning_set_with_the_driver_labels_from_the_checkpoint(tmp_path, capsys):
+    out = tmp_path / "run"
+    args = [*_resume_args(out), "--driver-labels", "1"]
     assert main([*args, "--timesteps", "40"]) == 0
     capsys.readouterr()
+    info = find_latest_checkpoint(out / "checkpoints", verbose=0)
+    assert info.timesteps == 40 and "demonstrations" in info.files
+    with np.load(info.files["demonstrations"]) as stored:
+        saved_obs, saved_act = stored["observations"], stored["actions"]
+    # 20 demonstrations, then a label of both scenes at the start and after each of the 20 vec steps
+    assert len(saved_obs) == len(saved_act) == 20 + 2 * 21
+    resumed = load_checkpoint(info, DSACH, device="cpu")
+    assert np.array_equal(resumed.demonstrations[0].numpy(), saved_obs)
+    assert np.array_equal(resumed.demonstrations[1].numpy(), saved_act)
     assert main([*args, "--timesteps", "60", "--resume"]) == 0
+    text = capsys.readouterr().out
+    assert f"behaviour-cloning set of {20 + 2 * 21} pairs from the checkpoint" in text
+    assert "demonstration steps again" not in text
+    with np.load(find_latest_checkpoint(out / "checkpoints", verbose=0).files["demonstrations"]) as stored:
+        grown = stored["observations"]
+    assert len(grown) == 20 + 2 * 21 + 2 * 11 and np.array_equal(grown[: len(saved_obs)], saved_obs)
+
+
+def test_a_checkpoint_without_the_cloning_set_drives_the_demonstrations_again(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main([*_resume_args(out), "--timesteps", "40"]) == 0
+    info = find_latest_checkpoint(out / "checkpoints", verbose=0)
+    manifest = json.loads(info.manifest_path.read_text())  # as a checkpoint from before the set was kept
+    del manifest["files"]["demonstrations"]
+    info.manifest_path.write_text(json.dumps(manifest))
+    info.files["demonstrations"].unlink()
+    capsys.readouterr()
+    assert main([*_resume_args(out), "--timesteps", "60", "--resume"]) == 0
     assert "20 demonstration steps again for demonstration_weight" in capsys.readouterr().out
+
+
+def test_a_model_without_demonstrations_checkpoints_no_cloning_set(tmp_path):
+    model = _model(1)
+    info = save_checkpoint(model, tmp_path, save_replay_buffer=False)
+    assert "demonstrations" not in info.files and not list(tmp_path.glob("*demonstrations*"))
 
 
 @pytest.mark.parametrize(

@@ -139,7 +139,8 @@ class DSACH(CostCriticDSAC):
         self.cost_gradient_scope = cost_gradient_scope
         self.demonstration_weight = demonstration_weight
         self.demonstration_overshoot_weight = demonstration_overshoot_weight
-        #: demonstrated ``(observations, actions)`` of the behaviour-cloning term (not saved)
+        #: demonstrated ``(observations, actions)`` of the behaviour-cloning term (not in the model
+        #: file; checkpoints keep it, sb3_dsach.workflow.checkpoint)
         self.demonstrations: tuple[th.Tensor, th.Tensor] | None = None
         self._demonstration_store: tuple[th.Tensor, th.Tensor] | None = None  # append_demonstrations' room
         #: largest ``|info["cost"]|`` collected so far (the unit of ``cost_budget``)
@@ -209,7 +210,8 @@ class DSACH(CostCriticDSAC):
 
     def set_demonstrations(self, observations: np.ndarray, actions: np.ndarray) -> None:
         """The demonstrated states and (scaled) actions the behaviour-cloning term samples from
-        (``demonstration_weight``); ``add_demonstrations`` sets them. They are not saved."""
+        (``demonstration_weight``); ``add_demonstrations`` sets them. ``save`` leaves them out; a
+        checkpoint (:func:`sb3_dsach.workflow.checkpoint.save_checkpoint`) keeps them."""
         obs = np.asarray(observations, dtype=np.float32).reshape(-1, *self.observation_space.shape)
         act = np.asarray(actions, dtype=np.float32).reshape(-1, *self.action_space.shape)
         if len(obs) != len(act) or len(obs) == 0:
@@ -222,7 +224,8 @@ class DSACH(CostCriticDSAC):
     def append_demonstrations(self, observations: np.ndarray, actions: np.ndarray) -> None:
         """Add pairs to the behaviour-cloning set (after :meth:`set_demonstrations`' or alone), e.g.
         the scripted driver's actions in the learner's own states (``train --driver-labels``,
-        DAgger's aggregation). Storage grows by doubling; the set is not saved."""
+        DAgger's aggregation). Storage grows by doubling; ``save`` leaves the set out, a checkpoint
+        keeps it."""
         obs = np.asarray(observations, dtype=np.float32).reshape(-1, *self.observation_space.shape)
         act = np.asarray(actions, dtype=np.float32).reshape(-1, *self.action_space.shape)
         if len(obs) != len(act):

@@ -7,6 +7,9 @@ A checkpoint taken at ``T`` environment steps is a group of files in one folder:
     ckpt_000000001000_replay_buffer.pkl    the replay buffer (pickled without its unused rows while
                                            it is not full, see ``_CompactReplayBuffer``)
     ckpt_000000001000_vecnormalize.pkl     VecNormalize statistics, only when the env has them
+    ckpt_000000001000_demonstrations.npz   DSACH's behaviour-cloning set (``demonstrations``: the
+                                           scripted driver's states and actions, its labels of the
+                                           learner's states), only when the model holds one
     ckpt_000000001000.json                 the manifest: timesteps, algorithm, and for every file its
                                            name, size and sha256
 
@@ -62,7 +65,8 @@ class CheckpointError(RuntimeError):
 class CheckpointInfo:
     """A verified checkpoint: its step count and the paths of its files.
 
-    ``files`` maps a role (``"model"``, ``"replay_buffer"``, ``"vecnormalize"``) to the path.
+    ``files`` maps a role (``"model"``, ``"replay_buffer"``, ``"vecnormalize"``,
+    ``"demonstrations"``) to the path.
     """
 
     timesteps: int
@@ -226,6 +230,25 @@ def _load_replay_buffer(model: OffPolicyAlgorithm, path: Path) -> None:
     model.replay_buffer = buffer
 
 
+def _save_demonstrations(model: BaseAlgorithm, path: Path) -> bool:
+    """Write the model's behaviour-cloning set (DSACH's ``demonstrations``) to ``path`` as ``.npz``;
+    ``False`` (nothing written) when the model has none. The model file leaves it out."""
+    pairs = getattr(model, "demonstrations", None)
+    if pairs is None:
+        return False
+    observations, actions = (np.asarray(t.detach().cpu().numpy(), dtype=np.float32) for t in pairs)
+    with open(path, "wb") as handle:
+        np.savez(handle, observations=observations, actions=actions)
+    return True
+
+
+def _load_demonstrations(model: BaseAlgorithm, path: Path) -> None:
+    if not hasattr(model, "set_demonstrations"):
+        raise CheckpointError(f"{path} holds demonstrations, but a {type(model).__name__} has no behaviour-cloning set")
+    with np.load(path) as stored:
+        model.set_demonstrations(stored["observations"], stored["actions"])
+
+
 def save_checkpoint(
     model: BaseAlgorithm,
     directory: str | os.PathLike,
@@ -273,6 +296,11 @@ def save_checkpoint(
             tmp = _tmp_path(final)
             vec_normalize.save(tmp)
             records["vecnormalize"] = _commit(tmp, final)
+
+        final = directory / f"{stem}_demonstrations.npz"
+        tmp = _tmp_path(final)
+        if _save_demonstrations(model, tmp):
+            records["demonstrations"] = _commit(tmp, final)
 
         manifest = {
             "version": MANIFEST_VERSION,
@@ -464,7 +492,8 @@ def load_checkpoint(
     load_replay_buffer: bool = True,
     **load_kwargs: Any,
 ) -> BaseAlgorithm:
-    """Load the model of a verified checkpoint (and its replay buffer) to continue training.
+    """Load the model of a verified checkpoint (its replay buffer, and DSACH's behaviour-cloning
+    set when the checkpoint has one) to continue training.
 
     :param info: from :func:`find_latest_checkpoint` or :func:`verify_checkpoint`
     :param algo_class: the algorithm class; must be the one that wrote the checkpoint
@@ -497,6 +526,8 @@ def load_checkpoint(
         )
     if load_replay_buffer and isinstance(model, OffPolicyAlgorithm) and "replay_buffer" in info.files:
         _load_replay_buffer(model, info.files["replay_buffer"])
+    if "demonstrations" in info.files:
+        _load_demonstrations(model, info.files["demonstrations"])
     return model
 
 

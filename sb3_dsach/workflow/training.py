@@ -284,7 +284,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help="before learning, store N env steps of a scripted driver in the replay buffer and hand them to "
         "DSACH's demonstration_weight term (multilane-v0; beyond the paper, sb3_dsach.workflow.demonstrations; "
-        "0: none; on --resume only for that term) (default: %(default)s)",
+        "0: none; --resume takes them, with the driver labels, from the checkpoint) (default: %(default)s)",
     )
     parser.add_argument(
         "--driver-labels",
@@ -293,7 +293,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="K",
         help="every K env steps the scripted driver labels the learner's own states with its action, and the "
         "pairs join DSACH's demonstration_weight term (DAgger; multilane-v0 with --vec-env dummy, which auto "
-        "picks; not checkpointed; 0: off) (default: %(default)s)",
+        "picks; checkpoints keep the labels; 0: off) (default: %(default)s)",
     )
     parser.add_argument(
         "--brake-label-repeat",
@@ -646,9 +646,13 @@ def train(
             f"[train] resumed from {info.manifest_path}: {model.num_timesteps} steps, "
             f"replay buffer {_buffer_size(model)} transitions"
         )
-        if demonstrations and float(getattr(model, "demonstration_weight", 0.0)) > 0.0:
-            # the same demonstrations again for the behaviour-cloning term (not checkpointed);
-            # the replay buffer has them already
+        restored = getattr(model, "demonstrations", None)
+        if restored is not None:
+            # the checkpoint's behaviour-cloning set: demonstrations and driver labels so far
+            print(f"[train] behaviour-cloning set of {len(restored[0])} pairs from the checkpoint")
+        elif demonstrations and float(getattr(model, "demonstration_weight", 0.0)) > 0.0:
+            # a checkpoint without the set (written before checkpoints kept it): the same
+            # demonstrations again for the behaviour-cloning term; the replay buffer has them already
             _add_demonstrations(model, args, setup, into_buffer=False)
             print(f"[train] {demonstrations} demonstration steps again for demonstration_weight")
     else:
