@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
 
+import sb3_dsach
 from sb3_dsach import DSAC, DSACH, DSACLag
 from sb3_dsach.replay.prioritized import HierarchicalPrioritizedReplayBuffer
 from sb3_dsach.wrappers import CostWrapper, PendulumCost
@@ -210,6 +213,29 @@ def test_safe_gap_entry_is_the_tuned_entry_with_the_env_cost_term_on():
     env = gym.make("multilane-v0", **setup.env_kwargs)
     assert env.unwrapped.config["cost_weights"]["rho_sg"] == 5.0
     assert "c_safe_gap" in env.reset(seed=0)[1]["cost_terms"]
+
+
+def test_demonstrations_entry_is_the_safe_gap_entry_with_the_shipped_agents_settings():
+    import json
+
+    import yaml
+
+    from sb3_dsach.workflow.registry import algorithm_class
+    from sb3_dsach.workflow.training import prepare_hyperparams, read_hyperparams, resolve_conf_file
+    from sb3_dsach.zoo_configs import conf_file
+
+    safe_gap = yaml.safe_load(conf_file("dsach_safe_gap").read_text())["multilane-v0"]
+    entry = yaml.safe_load(conf_file("dsach_demonstrations").read_text())["multilane-v0"]
+    changed = {key for key in safe_gap.keys() | entry.keys() if safe_gap.get(key, "absent") != entry.get(key, "absent")}
+    assert changed == {"cost_budget", "cost_gradient_scope", "demonstration_weight", "demonstration_overshoot_weight", "env_kwargs"}
+    card = json.loads((Path(sb3_dsach.__file__).parent / "pretrained" / "dsach_multilane.json").read_text())["hyperparams"]
+    assert all(entry[key] == card[key] for key in changed - {"env_kwargs"})
+    setup = prepare_hyperparams(read_hyperparams(resolve_conf_file("dsach_demonstrations"), "multilane-v0"))
+    assert setup.env_kwargs == {"config": {"conflict_observation": True, "cost_weights": {"rho_sg": 60.0, "d_sg": 30.0}}}
+    kwargs = {**setup.algo_kwargs, "buffer_size": 64, "learning_starts": 64, "policy_kwargs": dict(net_arch=[16])}
+    model = algorithm_class("dsach")(env=gym.make("multilane-v0", **setup.env_kwargs), device="cpu", **kwargs)
+    assert (model.cost_budget, model.cost_gradient_scope, model.demonstration_weight) == (0.7, "state", 20.0)
+    assert model.observation_space.shape == (98,)
 
 
 @pytest.mark.parametrize("base", ["dsac", "dsaclag"])
