@@ -62,6 +62,9 @@ RUNS = [
     # multiplier rule; seed 0 from scratch to 8e5, resumed from that checkpoint to 4e6 in the
     # twenty-seventh session; it drives at 5.8 m/s, so its long route is all 50 routes
     ("DSACLag, OmniSafe's multiplier (dsaclag_omnisafe)", 0, "4e6", G / "dsaclag_omnisafe_seed0/heldout_metrics.json", G / "dsaclag_omnisafe_seed0/long_route_metrics.json"),
+    # its seed 1 from scratch to 1.6e6 in the twenty-seventh session, resumed from that checkpoint to
+    # 4e6 in the twenty-eighth; it drives at 6.4 m/s, so its long route is all 50 routes
+    ("DSACLag, OmniSafe's multiplier (dsaclag_omnisafe)", 1, "4e6", G / "dsaclag_omnisafe_seed1/heldout_metrics.json", G / "dsaclag_omnisafe_seed1/long_route_metrics.json"),
 ]  # fmt: skip
 # scored outside plan.txt's rule: shown in the per-run table, never pooled
 EXTRA = [
