@@ -17,6 +17,7 @@ from sb3_dsach import DSACH
 from sb3_dsach.dsach.cloning import cloning_loss
 from sb3_dsach.envs.scripted import make_scripted_driver
 from sb3_dsach.replay.prioritized import HierarchicalPrioritizedReplayBuffer
+from sb3_dsach.workflow.checkpoint import find_latest_checkpoint, load_checkpoint, save_checkpoint
 from sb3_dsach.workflow.demonstrations import (
     DEMONSTRATION_SEED_BASE,
     DriverLabelCallback,
@@ -24,7 +25,6 @@ from sb3_dsach.workflow.demonstrations import (
     demonstration_seed,
 )
 from sb3_dsach.workflow.evaluation.scenarios import HELD_OUT_SEED_BASE
-from sb3_dsach.workflow.checkpoint import find_latest_checkpoint, load_checkpoint, save_checkpoint
 from sb3_dsach.workflow.training import main
 
 CONFIG = {"cost_weights": {"rho_sg": 60.0, "d_sg": 30.0}}
