@@ -328,3 +328,22 @@ def test_multilane_paper_config_through_rl_zoo3(tmp_path):
         cwd=tmp_path,
     )
     assert "Loading logs/dsach/multilane-v0_1/multilane-v0.zip" in enjoyed.stdout
+
+
+def test_zoo_train_refuses_a_cloning_weight_it_has_no_demonstrations_for(tmp_path):
+    """rl-zoo3 has no --demonstrations / --driver-labels, so a demonstration_weight > 0 (as in
+    dsach_demonstrations.yml) would be silently off: one line naming the value instead."""
+    args = _train_args("dsach", 60)
+    args[args.index("-params") + 1 : args.index("-params") + 1] = ["demonstration_weight:2.0"]
+    result = subprocess.run(
+        [sys.executable, "-m", "sb3_dsach.zoo", *args],
+        cwd=tmp_path,
+        env={**os.environ, "OMP_NUM_THREADS": "1"},
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode != 0
+    last = result.stderr.strip().splitlines()[-1]
+    assert "demonstration_weight=2.0 needs demonstrations, which zoo train does not drive" in last
+    assert "Traceback" not in result.stderr
