@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
+from stable_baselines3.common.callbacks import CallbackList, EveryNTimesteps
 from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -229,6 +230,39 @@ def test_demonstrations_are_not_saved(tmp_path):
 def test_a_bad_demonstration_weight_is_refused(bad):
     with pytest.raises(ValueError, match=f"demonstration_weight must be a finite number >= 0, got {bad!r}"):
         _model(1, demonstration_weight=bad)
+
+
+def test_learn_refuses_a_cloning_weight_with_nothing_to_clone():
+    """With demonstration_weight > 0, no cloning set and no callback that labels one, the term
+    would be silently off: learn says so in one line before it drives a step."""
+    model = _model(1, demonstration_weight=2.0)
+    with pytest.raises(ValueError, match=r"^demonstration_weight=2.0 needs demonstrations: call set_demonstrations"):
+        model.learn(20)
+    assert model.num_timesteps == 0
+    model.demonstration_weight = 0.0  # off on purpose: learn goes on
+    model.learn(20)
+    assert model.num_timesteps == 20
+
+
+def test_the_actor_step_refuses_a_cloning_weight_whose_set_was_dropped():
+    model = _model(1, demonstration_weight=1.0)
+    add_demonstrations(model, 20, env_kwargs={"config": CONFIG})
+    model.learn(20)
+    model.demonstrations = None
+    with pytest.raises(ValueError, match="demonstration_weight=1.0 needs demonstrations"):
+        model.train(gradient_steps=1, batch_size=8)
+
+
+@pytest.mark.parametrize(
+    "wrap",
+    [lambda cb: cb, lambda cb: [cb], lambda cb: CallbackList([EveryNTimesteps(1000, cb)])],
+    ids=["alone", "list", "nested"],
+)
+def test_learn_takes_a_cloning_weight_whose_labels_a_callback_drives(wrap):
+    model = _model(1, demonstration_weight=1.0)
+    callback = DriverLabelCallback()
+    model.learn(20, callback=wrap(callback))
+    assert model.num_timesteps == 20 and callback.labels >= 1 and len(model.demonstrations[0]) == callback.labels
 
 
 def test_driver_labels_pair_the_learners_own_states_with_the_drivers_actions():

@@ -332,7 +332,7 @@ def test_multilane_paper_config_through_rl_zoo3(tmp_path):
 
 def test_zoo_train_refuses_a_cloning_weight_it_has_no_demonstrations_for(tmp_path):
     """rl-zoo3 has no --demonstrations / --driver-labels, so a demonstration_weight > 0 (as in
-    dsach_demonstrations.yml) would be silently off: one line naming the value instead."""
+    dsach_demonstrations.yml) would be off: DSACH.learn's one line naming the value instead."""
     args = _train_args("dsach", 60)
     args[args.index("-params") + 1 : args.index("-params") + 1] = ["demonstration_weight:2.0"]
     result = subprocess.run(
@@ -345,5 +345,6 @@ def test_zoo_train_refuses_a_cloning_weight_it_has_no_demonstrations_for(tmp_pat
     )
     assert result.returncode != 0
     last = result.stderr.strip().splitlines()[-1]
-    assert "demonstration_weight=2.0 needs demonstrations, which zoo train does not drive" in last
+    assert "demonstration_weight=2.0 needs demonstrations: call set_demonstrations()" in last
+    assert "sb3-dsach train --demonstrations N or --driver-labels K" in last
     assert "Traceback" not in result.stderr

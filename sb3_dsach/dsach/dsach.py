@@ -84,7 +84,8 @@ class DSACH(CostCriticDSAC):
         (:meth:`set_demonstrations`, ``train --demonstrations``), each actor step adds
         ``demonstration_weight * grad mean ||mu(s_d) - a_d||^2`` over a batch of demonstrated
         states and actions to the harmonic direction (a behaviour-cloning term as DDPGfD's),
-        where ``mu`` is the policy's deterministic action
+        where ``mu`` is the policy's deterministic action. ``learn`` refuses a weight > 0 with no
+        demonstrations set and no callback that labels them as it runs (the term would be off)
     :param demonstration_overshoot_weight: beyond the paper (default 1: the plain squared error):
         in the cloning term, an error where ``mu`` is above the demonstrated action counts this
         many times (one number for every action entry, or one per entry), so that the policy fits
@@ -247,6 +248,13 @@ class DSACH(CostCriticDSAC):
         store[1][n_old:n_new] = th.as_tensor(act, device=self.device)
         self.demonstrations = (store[0][:n_new], store[1][:n_new])
 
+    def _no_demonstrations_message(self) -> str:
+        return (
+            f"demonstration_weight={self.demonstration_weight!r} needs demonstrations: call set_demonstrations() "
+            "or learn with a DriverLabelCallback (sb3-dsach train --demonstrations N or --driver-labels K), "
+            "or set demonstration_weight=0"
+        )
+
     def _demonstration_gradient(self) -> tuple[th.Tensor, th.Tensor]:
         """``grad mean ||mu(s_d) - a_d||^2`` (flattened over the actor's parameters; with
         ``demonstration_overshoot_weight``, :func:`~sb3_dsach.dsach.cloning.cloning_loss`) and the
@@ -346,7 +354,9 @@ class DSACH(CostCriticDSAC):
         )
         h = solution.h
         beta = float(getattr(self, "demonstration_weight", 0.0))
-        if beta > 0.0 and getattr(self, "demonstrations", None) is not None:
+        if beta > 0.0:
+            if getattr(self, "demonstrations", None) is None:
+                raise ValueError(self._no_demonstrations_message())
             g_bc, bc_loss = self._demonstration_gradient()
             h = h + beta * g_bc
             logs["demonstration_loss"] = bc_loss
@@ -370,6 +380,12 @@ class DSACH(CostCriticDSAC):
         reset_num_timesteps: bool = True,
         progress_bar: bool = False,
     ) -> SelfDSACH:
+        if (
+            float(getattr(self, "demonstration_weight", 0.0)) > 0.0
+            and getattr(self, "demonstrations", None) is None
+            and not _feeds_demonstrations(callback)
+        ):
+            raise ValueError(self._no_demonstrations_message())  # the term would silently be off
         return super().learn(
             total_timesteps=total_timesteps,
             callback=callback,
@@ -378,3 +394,20 @@ class DSACH(CostCriticDSAC):
             reset_num_timesteps=reset_num_timesteps,
             progress_bar=progress_bar,
         )
+
+
+def _feeds_demonstrations(callback: MaybeCallback) -> bool:
+    """Whether ``callback`` (a callback, a list of them, a ``CallbackList``, or a child of an
+    ``EventCallback``) holds one that fills the behaviour-cloning set as it runs
+    (``feeds_demonstrations``, e.g. :class:`sb3_dsach.workflow.demonstrations.DriverLabelCallback`)."""
+    if callback is None:
+        return False
+    if isinstance(callback, (list, tuple)):
+        return any(_feeds_demonstrations(c) for c in callback)
+    if getattr(callback, "feeds_demonstrations", False):
+        return True
+    children = getattr(callback, "callbacks", None)  # CallbackList
+    if isinstance(children, (list, tuple)) and _feeds_demonstrations(children):
+        return True
+    child = getattr(callback, "callback", None)  # EventCallback
+    return child is not None and child is not callback and _feeds_demonstrations(child)

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -194,6 +194,9 @@ class DriverLabelCallback(BaseCallback):
     :param brake_repeat: copies of a braking label (1: every label once)
     :param brake_threshold: the deceleration [m/s^2, > 0] from which a label counts as braking
     """
+
+    #: :meth:`sb3_dsach.DSACH.learn` accepts demonstration_weight > 0 with no cloning set yet
+    feeds_demonstrations: ClassVar[bool] = True
 
     def __init__(
         self,

@@ -348,13 +348,6 @@ def _make_experiment_manager(base: type, extra: argparse.Namespace) -> type:
             return model
 
         def learn(self, model: Any) -> None:
-            weight = float(getattr(model, "demonstration_weight", 0.0) or 0.0)
-            if weight > 0.0 and getattr(model, "demonstrations", None) is None:
-                # rl-zoo3 has no --demonstrations / --driver-labels: the term would silently be off
-                raise ValueError(
-                    f"demonstration_weight={weight!r} needs demonstrations, which zoo train does not drive: "
-                    "use sb3-dsach train --demonstrations N or --driver-labels K (or set demonstration_weight:0)"
-                )
             if self.resume_info is None:
                 return super().learn(model)
             # rl-zoo3's learn() with the budget counted from the checkpoint's step count and
