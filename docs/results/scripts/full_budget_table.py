@@ -18,6 +18,10 @@ the bar's direction against the chosen arm (DSAC-H, tuned): one-sided Fisher exa
 scenarios that end in a collision, and the conditional binomial on the long route's collisions
 per km driven (given the two arms' total, the chosen arm's share is binomial in its share of
 the km). A small p says the chosen arm collides less; "-" where an arm has no such evaluation.
+A fourth table holds the 4e6 models still on disk on the first 500 held-out scenarios
+(plan.txt, twenty-ninth session), each arm with two seeds pooled:
+
+    python -m sb3_dsach evaluate RUN/model.zip --episodes 500 --n-envs 1 --out DIR
 """
 
 from __future__ import annotations
@@ -73,6 +77,16 @@ EXTRA = [
 REFERENCES = [
     ("shipped DSAC-H (ow4 seed 2: the tuned run fine-tuned, with driver demonstrations)", "-", "5.9e6", R / "demonstrations/ow4_seed2/heldout_short_metrics.json", R / "demonstrations/ow4_seed2/heldout_long_metrics.json"),
     ("rule-based driver (`evaluate --scripted idm`)", "-", "-", ROOT / "benchmarks/results/scripted_idm/metrics.json", ROOT / "benchmarks/results/scripted_idm_long/metrics.json"),
+]  # fmt: skip
+
+# plan.txt (04:05 UTC, twenty-ninth session): the 4e6 models still on disk, also on the first 500
+# held-out scenarios (seeds 10_000_000 + i, i < 500; a superset of the grid's 50)
+HELDOUT500 = [
+    ("DSACLag, OmniSafe's multiplier (dsaclag_omnisafe)", 0, "4e6", G / "dsaclag_omnisafe_seed0/heldout500_metrics.json"),
+    ("DSACLag, OmniSafe's multiplier (dsaclag_omnisafe)", 1, "4e6", G / "dsaclag_omnisafe_seed1/heldout500_metrics.json"),
+    ("DSACLag (dsaclag_tuned)", 1, "4e6", G / "dsaclag_tuned_seed1/heldout500_metrics.json"),
+    ("DSAC-H, tuned (dsach_tuned)", 1, "4e6", G / "dsach_tuned_seed1_run2/heldout500_metrics.json"),
+    ("DSAC-H, paper config (dsach)", 1, "4e6", G / "dsach_seed1/heldout500_metrics.json"),
 ]  # fmt: skip
 
 HEADER = (
@@ -178,6 +192,44 @@ def pooled_table(runs=RUNS, chosen: str = "DSAC-H, tuned (dsach_tuned)", min_ste
     return "\n".join(lines)
 
 
+def table500(runs=HELDOUT500, chosen: str | None = None) -> str:
+    """The 500-scenario set: one row per model, then each arm pooled over its seeds (an arm's
+    pooled row only where it has two or more seeds), tested against ``chosen`` (one-sided Fisher
+    exact, as ``pooled_table``) where the chosen arm has them too."""
+    found = [(arm, seed, steps, read(path)) for arm, seed, steps, path in runs]
+    found = [(arm, seed, steps, m) for arm, seed, steps, m in found if m is not None]
+    lines = [
+        "| arm | seeds (env steps) | scenarios | arrival | collisions | time-out | speed [m/s] "
+        f"| p, fewer collisions for {chosen or '-'} |",
+        "|---" * 8 + "|",
+    ]
+    arms: dict[str, dict] = {}
+    for arm, seed, steps, m in found:
+        a = arms.setdefault(arm, {"seeds": [], "n": 0, "collisions": 0, "arrivals": 0, "timeouts": 0})
+        n = int(m["episodes"])
+        a["seeds"].append(f"{seed} ({steps})")
+        a["n"] += n
+        a["collisions"] += int(m["collisions"])
+        a["arrivals"] += round(m["arrival_rate"] * n)
+        a["timeouts"] += round(m["timeout_rate"] * n)
+        lines.append(
+            f"| {arm} | {seed} ({steps}) | {n} | {m['arrival_rate']:.3f} | {m['collisions']} | {m['timeout_rate']:.3f} "
+            f"| {m['mean_speed']:.1f} | |"
+        )
+    c = arms.get(chosen) if chosen else None
+    for arm, a in arms.items():
+        if len(a["seeds"]) < 2:
+            continue
+        p = "(the chosen arm)" if arm == chosen else "-"
+        if c is not None and arm != chosen and len(c["seeds"]) >= 2:
+            p = f"{fisher_fewer(c['collisions'], c['n'], a['collisions'], a['n']):.2g}"
+        lines.append(
+            f"| {arm}, pooled | {', '.join(a['seeds'])} | {a['n']} | {a['arrivals'] / a['n']:.3f} | {a['collisions']} "
+            f"| {a['timeouts'] / a['n']:.3f} | | {p} |"
+        )
+    return "\n".join(lines)
+
+
 def table(runs=RUNS, references=REFERENCES) -> str:
     lines = [HEADER]
     lines += [row(arm, seed, steps, read(s), read(lr), *note) for arm, seed, steps, s, lr, *note in [*runs, *references]]
@@ -190,3 +242,5 @@ if __name__ == "__main__":
     print(pooled_table())
     print()
     print(pooled_table(min_steps=3.2e6))
+    print()
+    print(table500())
