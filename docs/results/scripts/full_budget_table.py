@@ -84,7 +84,7 @@ REFERENCES = [
 HELDOUT500 = [
     ("DSACLag, OmniSafe's multiplier (dsaclag_omnisafe)", 0, "4e6", G / "dsaclag_omnisafe_seed0/heldout500_metrics.json"),
     ("DSACLag, OmniSafe's multiplier (dsaclag_omnisafe)", 1, "4e6", G / "dsaclag_omnisafe_seed1/heldout500_metrics.json"),
-    ("DSACLag (dsaclag_tuned)", 1, "4e6", G / "dsaclag_tuned_seed1/heldout500_metrics.json"),
+    ("DSACLag (dsaclag_tuned; long route: its first 10 routes)", 1, "4e6", G / "dsaclag_tuned_seed1/heldout500_metrics.json"),
     ("DSAC-H, tuned (dsach_tuned)", 1, "4e6", G / "dsach_tuned_seed1_run2/heldout500_metrics.json"),
     ("DSAC-H, paper config (dsach)", 1, "4e6", G / "dsach_seed1/heldout500_metrics.json"),
 ]  # fmt: skip
