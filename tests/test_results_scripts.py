@@ -576,6 +576,39 @@ def test_full_budget_pooled_table_sums_seeds_at_the_budget_and_tests_against_the
     assert arms["B"]["n"] == 150 and arms["B"]["arrivals"] == 75
 
 
+def test_full_budget_500_table_rows_per_model_and_pools_only_arms_with_two_seeds(tmp_path):
+    fb = _load("full_budget_table")
+
+    def metrics(name, collisions, arrival, timeout, speed=6.0):
+        d = {"episodes": 500, "collisions": collisions, "arrival_rate": arrival, "timeout_rate": timeout, "mean_speed": speed}
+        (tmp_path / name).write_text(json.dumps(d))
+        return tmp_path / name
+
+    runs = [
+        ("X", 0, "4e6", metrics("x0.json", 5, 0.288, 0.702, 5.86)),
+        ("X", 1, "4e6", metrics("x1.json", 9, 0.368, 0.614)),
+        ("Y", 1, "4e6", metrics("y1.json", 11, 0.006, 0.968)),  # one seed: no pooled row
+        ("C", 0, "4e6", metrics("c0.json", 1, 0.98, 0.0)),
+        ("C", 1, "4e6", metrics("c1.json", 2, 0.96, 0.02)),
+        ("Z", 0, "4e6", tmp_path / "absent.json"),  # not scored (yet): left out
+    ]
+    lines = fb.table500(runs, chosen="C").splitlines()
+    assert lines[1].count("|---") == 8 and all(line.count("|") == 9 for line in lines)
+    assert lines[2] == "| X | 0 (4e6) | 500 | 0.288 | 5 | 0.702 | 5.9 | |"
+    assert len(lines) == 2 + 5 + 2  # five models, two arms pooled (X and C; Y has one seed, Z none)
+    p = fb.fisher_fewer(3, 1000, 14, 1000)
+    assert lines[7] == f"| X, pooled | 0 (4e6), 1 (4e6) | 1000 | 0.328 | 14 | 0.658 | | {p:.2g} |" and p < 0.01
+    assert lines[8].startswith("| C, pooled | 0 (4e6), 1 (4e6) | 1000 | 0.970 | 3 |") and lines[8].endswith("| (the chosen arm) |")
+    assert fb.table500(runs).splitlines()[7].endswith("| - |")  # no chosen arm: no test
+
+
+def test_score_grid_run_prints_its_usage_without_two_arguments(tmp_path):
+    import subprocess
+
+    result = subprocess.run(["bash", str(SCRIPTS / "score_grid_run.sh"), str(tmp_path)], capture_output=True, text=True)
+    assert result.returncode == 2 and "usage: score_grid_run.sh RUN OUTDIR" in result.stderr
+
+
 def test_multiplier_phases_on_a_hand_made_progress_csv(tmp_path):
     mp = _load("multiplier_phases")
     path = tmp_path / "progress.csv"
