@@ -602,6 +602,51 @@ def test_full_budget_500_table_rows_per_model_and_pools_only_arms_with_two_seeds
     assert fb.table500(runs).splitlines()[7].endswith("| - |")  # no chosen arm: no test
 
 
+def test_bar_decision_checks_plan_txts_four_conditions_and_needs_all_of_them(tmp_path):
+    fb = _load("full_budget_table")
+
+    def metrics(name, collisions, arrival=None, km=None, episodes=50):
+        d = {"collisions": collisions, "episodes": episodes}
+        d.update({} if arrival is None else {"arrival_rate": arrival})
+        d.update({} if km is None else {"km_driven": km})
+        (tmp_path / name).write_text(json.dumps(d))
+        return tmp_path / name
+
+    runs = [
+        ("C", 0, "4e6", metrics("c0.json", 0, 0.98), metrics("c0l.json", 1, km=600.0)),
+        ("C", 1, "4e6", metrics("c1.json", 1, 0.96), metrics("c1l.json", 1, km=590.0)),
+        ("X", 0, "4e6", metrics("x0.json", 1, 0.30), metrics("x0l.json", 11, km=500.0)),
+        ("X", 1, "4e6", metrics("x1.json", 2, 0.32), metrics("x1l.json", 13, km=488.0)),
+        ("W", 0, "4e6", metrics("w0.json", 1, 0.04), metrics("w0l.json", 0, km=51.0)),  # waits: few km
+        ("W", 1, "4e6", metrics("w1.json", 2, 0.0), metrics("w1l.json", 2, km=84.0)),
+    ]
+    runs500 = [
+        ("X", 0, "4e6", metrics("x0_500.json", 5, episodes=500)),
+        ("X", 1, "4e6", metrics("x1_500.json", 9, episodes=500)),
+        ("W", 1, "4e6", metrics("w1_500.json", 11, episodes=500)),  # one seed: no 500 condition
+        ("C", 0, "4e6", metrics("c0_500.json", 2, episodes=500)),
+        ("C", 1, "4e6", metrics("c1_500.json", 1, episodes=500)),
+    ]
+    rows = fb.bar_decision("C", "X", runs, runs500)
+    assert [met for *_, met in rows] == [True, True, True, True]
+    assert rows[0][1] == "97 of 100 against 31 of 100" and rows[1][1] == "1 of 100 against 3 of 100"
+    p = fb.rate_fewer(2, 1190.0, 24, 988.0)
+    assert rows[2][1] == f"2 in 1190 km against 24 in 988 km, p = {p:.2g}" and p < 1e-6
+    assert rows[3][1] == f"3 of 1000 against 14 of 1000, p = {fb.fisher_fewer(3, 1000, 14, 1000):.2g}"
+    # against the arm that waits: no 500 condition (one seed), and 2 in 1190 km against 2 in 135 km is not enough
+    rows = fb.bar_decision("C", "W", runs, runs500)
+    assert len(rows) == 3 and [met for *_, met in rows] == [True, True, False]
+    assert fb.rate_fewer(2, 1190.0, 2, 135.0) > 0.05 > fb.rate_fewer(1, 1190.0, 2, 135.0)
+    # a 500 condition the chosen arm cannot answer is not met
+    rows = fb.bar_decision("C", "X", runs, runs500[:3])
+    assert rows[3] == ("fewer collisions on the 500 sets", "the chosen arm has no 500 set for two seeds", False)
+    with pytest.raises(ValueError, match="no scored 4e6 model of the arm 'Y'"):
+        fb.bar_decision("C", "Y", runs, runs500)
+    lines = fb.decision_table("C", runs=runs, runs500=runs500).splitlines()
+    assert lines[0] == "| against | condition for C | measurement | met |" and len(lines) == 2 + 5 + 4
+    assert lines[6] == "| X | **the bar** | | **met** |" and lines[10] == "| W | **the bar** | | **not met** |"
+
+
 def test_score_grid_run_prints_its_usage_without_two_arguments(tmp_path):
     import subprocess
 

@@ -22,6 +22,12 @@ A fourth table holds the 4e6 models still on disk on the first 500 held-out scen
 (plan.txt, twenty-ninth session), each arm with two seeds pooled:
 
     python -m sb3_dsach evaluate RUN/model.zip --episodes 500 --n-envs 1 --out DIR
+
+Once the sixth arm (DSAC-H with the chosen settings from scratch, dsach_demonstrations) has its
+scored 4e6 models, the script adds the pooled tables tested against it and plan.txt's decision
+of the third bar for it against each baseline (bar_decision: arrival >= the baseline's and fewer
+collisions on the scenarios, fewer per km on the long route with p < 0.05, and fewer on the 500
+sets with p < 0.05 where the baseline has them for two seeds).
 """
 
 from __future__ import annotations
@@ -70,6 +76,15 @@ RUNS = [
     # 4e6 in the twenty-eighth; it drives at 6.4 m/s, so its long route is all 50 routes
     ("DSACLag, OmniSafe's multiplier (dsaclag_omnisafe)", 1, "4e6", G / "dsaclag_omnisafe_seed1/heldout_metrics.json", G / "dsaclag_omnisafe_seed1/long_route_metrics.json"),
 ]  # fmt: skip
+# the sixth arm (plan.txt, 01:07 UTC, twenty-eighth session): DSAC-H with the chosen settings from
+# scratch; its bar is decided by plan.txt's rule of 04:05 UTC, twenty-ninth session (bar_decision)
+DEMONSTRATIONS_ARM = "DSAC-H, chosen settings from scratch (dsach_demonstrations)"
+# the arms the issue's third bar compares DSAC-H with
+BASELINES = [
+    "DSAC (dsac_tuned)",
+    "DSACLag (dsaclag_tuned; long route: its first 10 routes)",
+    "DSACLag, OmniSafe's multiplier (dsaclag_omnisafe)",
+]
 # scored outside plan.txt's rule: shown in the per-run table, never pooled
 EXTRA = [
     ("DSAC-H, tuned (dsach_tuned), outside plan.txt's rule", 1, "3.6e6", G / "dsach_tuned_seed1/heldout_metrics_3.6e6.json", G / "dsach_tuned_seed1/long_route_metrics_3.6e6.json", "first run"),
@@ -230,6 +245,84 @@ def table500(runs=HELDOUT500, chosen: str | None = None) -> str:
     return "\n".join(lines)
 
 
+def _pooled500(runs=HELDOUT500) -> dict[str, dict]:
+    """Each arm's 500 sets summed over its seeds: {"seeds", "n", "collisions"} (missing files left out)."""
+    arms: dict[str, dict] = {}
+    for arm, seed, _steps, path in runs:
+        m = read(path)
+        if m is not None:
+            a = arms.setdefault(arm, {"seeds": [], "n": 0, "collisions": 0})
+            a["seeds"].append(seed)
+            a["n"] += int(m["episodes"])
+            a["collisions"] += int(m["collisions"])
+    return arms
+
+
+def bar_decision(chosen: str, against: str, runs=RUNS, runs500=HELDOUT500, alpha: float = 0.05) -> list[tuple[str, str, bool]]:
+    """plan.txt's rule (04:05 UTC, twenty-ninth session) for "``chosen`` has a lower collision rate
+    than ``against`` at equal or higher arrival", each arm pooled over its seeds at 4e6: (1) arrival
+    on the scenarios >= the other's, (2) fewer collisions there (point estimate), (3) fewer
+    collisions per km on the long route, one-sided p < ``alpha``, (4) where the other arm has the
+    500 set for two or more seeds, fewer collisions there, one-sided p < ``alpha``. One
+    (condition, measurement, met) row per condition; the bar is met if every row is."""
+    arms = pooled(runs)
+    for name in (chosen, against):
+        if name not in arms:
+            raise ValueError(f"no scored 4e6 model of the arm {name!r}")
+    c, x = arms[chosen], arms[against]
+    rows = [
+        (
+            "arrival on the scenarios >= the other arm's",
+            f"{c['arrivals']} of {c['n']} against {x['arrivals']} of {x['n']}",
+            c["arrivals"] / c["n"] >= x["arrivals"] / x["n"],
+        ),
+        (
+            "fewer collisions on the scenarios (point estimate)",
+            f"{c['collisions']} of {c['n']} against {x['collisions']} of {x['n']}",
+            c["collisions"] / c["n"] < x["collisions"] / x["n"],
+        ),
+    ]
+    if c["long"] is None or x["long"] is None:
+        rows.append(("fewer collisions per km on the long route", "no long route for every seed of both arms", False))
+    else:
+        p = rate_fewer(c["long"][0], c["long"][1], x["long"][0], x["long"][1])
+        rows.append(
+            (
+                f"fewer collisions per km on the long route, one-sided p < {alpha:g}",
+                f"{c['long'][0]} in {c['long'][1]:.0f} km against {x['long'][0]} in {x['long'][1]:.0f} km, p = {p:.2g}",
+                p < alpha,
+            )
+        )
+    a500 = _pooled500(runs500)
+    x5 = a500.get(against)
+    if x5 is not None and len(x5["seeds"]) >= 2:
+        c5 = a500.get(chosen)
+        if c5 is None or len(c5["seeds"]) < 2:
+            rows.append(("fewer collisions on the 500 sets", "the chosen arm has no 500 set for two seeds", False))
+        else:
+            p = fisher_fewer(c5["collisions"], c5["n"], x5["collisions"], x5["n"])
+            rows.append(
+                (
+                    f"fewer collisions on the 500 sets, one-sided p < {alpha:g}",
+                    f"{c5['collisions']} of {c5['n']} against {x5['collisions']} of {x5['n']}, p = {p:.2g}",
+                    p < alpha,
+                )
+            )
+    return rows
+
+
+def decision_table(chosen: str, against: list[str] | None = None, runs=RUNS, runs500=HELDOUT500) -> str:
+    """``bar_decision`` of ``chosen`` against each other pooled arm (or those named), one row per condition."""
+    others = against if against is not None else [arm for arm in pooled(runs) if arm != chosen]
+    lines = [f"| against | condition for {chosen} | measurement | met |", "|---" * 4 + "|"]
+    for other in others:
+        rows = bar_decision(chosen, other, runs, runs500)
+        for condition, measurement, met in rows:
+            lines.append(f"| {other} | {condition} | {measurement} | {'yes' if met else 'no'} |")
+        lines.append(f"| {other} | **the bar** | | **{'met' if all(m for *_, m in rows) else 'not met'}** |")
+    return "\n".join(lines)
+
+
 def table(runs=RUNS, references=REFERENCES) -> str:
     lines = [HEADER]
     lines += [row(arm, seed, steps, read(s), read(lr), *note) for arm, seed, steps, s, lr, *note in [*runs, *references]]
@@ -244,3 +337,10 @@ if __name__ == "__main__":
     print(pooled_table(min_steps=3.2e6))
     print()
     print(table500())
+    if DEMONSTRATIONS_ARM in pooled():
+        print()
+        print(pooled_table(chosen=DEMONSTRATIONS_ARM))
+        print()
+        print(table500(chosen=DEMONSTRATIONS_ARM))
+        print()
+        print(decision_table(DEMONSTRATIONS_ARM, BASELINES))
