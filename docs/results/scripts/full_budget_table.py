@@ -40,6 +40,7 @@ from shield_table import binomial_tail
 
 R = Path(__file__).resolve().parents[1]
 G = R / "grid_full"  # twenty-first session on: the grid's runs, one folder per run (experiment's names)
+D = R / "grid_full_demo"  # the sixth arm's runs (twenty-eighth session on)
 ROOT = R.parents[1]
 
 #   arm, seed, env steps of the scored model, held-out 50 scenarios, held-out long route[, which run
@@ -75,6 +76,10 @@ RUNS = [
     # its seed 1 from scratch to 1.6e6 in the twenty-seventh session, resumed from that checkpoint to
     # 4e6 in the twenty-eighth; it drives at 6.4 m/s, so its long route is all 50 routes
     ("DSACLag, OmniSafe's multiplier (dsaclag_omnisafe)", 1, "4e6", G / "dsaclag_omnisafe_seed1/heldout_metrics.json", G / "dsaclag_omnisafe_seed1/long_route_metrics.json"),
+    # the sixth arm, DSAC-H with the chosen settings from scratch (plan.txt, twenty-eighth session):
+    # each seed resumed from its checkpoints over three sessions to 4e6, scored by score_grid_run.sh
+    ("DSAC-H, chosen settings from scratch (dsach_demonstrations)", 0, "4e6", D / "dsach_demonstrations_seed0/heldout_metrics.json", D / "dsach_demonstrations_seed0/long_route_metrics.json"),
+    ("DSAC-H, chosen settings from scratch (dsach_demonstrations)", 1, "4e6", D / "dsach_demonstrations_seed1/heldout_metrics.json", D / "dsach_demonstrations_seed1/long_route_metrics.json"),
 ]  # fmt: skip
 # the sixth arm (plan.txt, 01:07 UTC, twenty-eighth session): DSAC-H with the chosen settings from
 # scratch; its bar is decided by plan.txt's rule of 04:05 UTC, twenty-ninth session (bar_decision)
@@ -102,6 +107,8 @@ HELDOUT500 = [
     ("DSACLag (dsaclag_tuned; long route: its first 10 routes)", 1, "4e6", G / "dsaclag_tuned_seed1/heldout500_metrics.json"),
     ("DSAC-H, tuned (dsach_tuned)", 1, "4e6", G / "dsach_tuned_seed1_run2/heldout500_metrics.json"),
     ("DSAC-H, paper config (dsach)", 1, "4e6", G / "dsach_seed1/heldout500_metrics.json"),
+    ("DSAC-H, chosen settings from scratch (dsach_demonstrations)", 0, "4e6", D / "dsach_demonstrations_seed0/heldout500_metrics.json"),
+    ("DSAC-H, chosen settings from scratch (dsach_demonstrations)", 1, "4e6", D / "dsach_demonstrations_seed1/heldout500_metrics.json"),
 ]  # fmt: skip
 
 HEADER = (
