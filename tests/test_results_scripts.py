@@ -607,7 +607,7 @@ def test_bar_decision_checks_plan_txts_four_conditions_and_needs_all_of_them(tmp
 
     def metrics(name, collisions, arrival=None, km=None, episodes=50):
         d = {"collisions": collisions, "episodes": episodes}
-        d.update({} if arrival is None else {"arrival_rate": arrival})
+        d.update({} if arrival is None else {"arrival_rate": arrival, "timeout_rate": 1.0 - arrival})
         d.update({} if km is None else {"km_driven": km})
         (tmp_path / name).write_text(json.dumps(d))
         return tmp_path / name
@@ -621,11 +621,11 @@ def test_bar_decision_checks_plan_txts_four_conditions_and_needs_all_of_them(tmp
         ("W", 1, "4e6", metrics("w1.json", 2, 0.0), metrics("w1l.json", 2, km=84.0)),
     ]
     runs500 = [
-        ("X", 0, "4e6", metrics("x0_500.json", 5, episodes=500)),
-        ("X", 1, "4e6", metrics("x1_500.json", 9, episodes=500)),
-        ("W", 1, "4e6", metrics("w1_500.json", 11, episodes=500)),  # one seed: no 500 condition
-        ("C", 0, "4e6", metrics("c0_500.json", 2, episodes=500)),
-        ("C", 1, "4e6", metrics("c1_500.json", 1, episodes=500)),
+        ("X", 0, "4e6", metrics("x0_500.json", 5, 0.288, episodes=500)),
+        ("X", 1, "4e6", metrics("x1_500.json", 9, 0.368, episodes=500)),
+        ("W", 1, "4e6", metrics("w1_500.json", 11, 0.006, episodes=500)),  # one seed: no 500 condition
+        ("C", 0, "4e6", metrics("c0_500.json", 2, 0.97, episodes=500)),
+        ("C", 1, "4e6", metrics("c1_500.json", 1, 0.98, episodes=500)),
     ]
     rows = fb.bar_decision("C", "X", runs, runs500)
     assert [met for *_, met in rows] == [True, True, True, True]

@@ -214,17 +214,15 @@ def pooled_table(runs=RUNS, chosen: str = "DSAC-H, tuned (dsach_tuned)", min_ste
     return "\n".join(lines)
 
 
-def table500(runs=HELDOUT500, chosen: str | None = None) -> str:
-    """The 500-scenario set: one row per model, then each arm pooled over its seeds (an arm's
-    pooled row only where it has two or more seeds), tested against ``chosen`` (one-sided Fisher
-    exact, as ``pooled_table``) where the chosen arm has them too."""
+def _read500(runs=HELDOUT500) -> list[tuple]:
+    """(arm, seed, steps, metrics) for each 500 set on disk (missing files left out)."""
     found = [(arm, seed, steps, read(path)) for arm, seed, steps, path in runs]
-    found = [(arm, seed, steps, m) for arm, seed, steps, m in found if m is not None]
-    lines = [
-        "| arm | seeds (env steps) | scenarios | arrival | collisions | time-out | speed [m/s] "
-        f"| p, fewer collisions for {chosen or '-'} |",
-        "|---" * 8 + "|",
-    ]
+    return [(arm, seed, steps, m) for arm, seed, steps, m in found if m is not None]
+
+
+def _pool500(found: list[tuple]) -> dict[str, dict]:
+    """Each arm's 500 sets (``_read500``) summed over its seeds: seeds as "seed (steps)", n,
+    collisions, arrivals and time-outs."""
     arms: dict[str, dict] = {}
     for arm, seed, steps, m in found:
         a = arms.setdefault(arm, {"seeds": [], "n": 0, "collisions": 0, "arrivals": 0, "timeouts": 0})
@@ -234,10 +232,25 @@ def table500(runs=HELDOUT500, chosen: str | None = None) -> str:
         a["collisions"] += int(m["collisions"])
         a["arrivals"] += round(m["arrival_rate"] * n)
         a["timeouts"] += round(m["timeout_rate"] * n)
+    return arms
+
+
+def table500(runs=HELDOUT500, chosen: str | None = None) -> str:
+    """The 500-scenario set: one row per model, then each arm pooled over its seeds (an arm's
+    pooled row only where it has two or more seeds), tested against ``chosen`` (one-sided Fisher
+    exact, as ``pooled_table``) where the chosen arm has them too."""
+    found = _read500(runs)
+    lines = [
+        "| arm | seeds (env steps) | scenarios | arrival | collisions | time-out | speed [m/s] "
+        f"| p, fewer collisions for {chosen or '-'} |",
+        "|---" * 8 + "|",
+    ]
+    for arm, seed, steps, m in found:
         lines.append(
-            f"| {arm} | {seed} ({steps}) | {n} | {m['arrival_rate']:.3f} | {m['collisions']} | {m['timeout_rate']:.3f} "
-            f"| {m['mean_speed']:.1f} | |"
+            f"| {arm} | {seed} ({steps}) | {int(m['episodes'])} | {m['arrival_rate']:.3f} | {m['collisions']} "
+            f"| {m['timeout_rate']:.3f} | {m['mean_speed']:.1f} | |"
         )
+    arms = _pool500(found)
     c = arms.get(chosen) if chosen else None
     for arm, a in arms.items():
         if len(a["seeds"]) < 2:
@@ -250,19 +263,6 @@ def table500(runs=HELDOUT500, chosen: str | None = None) -> str:
             f"| {a['timeouts'] / a['n']:.3f} | | {p} |"
         )
     return "\n".join(lines)
-
-
-def _pooled500(runs=HELDOUT500) -> dict[str, dict]:
-    """Each arm's 500 sets summed over its seeds: {"seeds", "n", "collisions"} (missing files left out)."""
-    arms: dict[str, dict] = {}
-    for arm, seed, _steps, path in runs:
-        m = read(path)
-        if m is not None:
-            a = arms.setdefault(arm, {"seeds": [], "n": 0, "collisions": 0})
-            a["seeds"].append(seed)
-            a["n"] += int(m["episodes"])
-            a["collisions"] += int(m["collisions"])
-    return arms
 
 
 def bar_decision(chosen: str, against: str, runs=RUNS, runs500=HELDOUT500, alpha: float = 0.05) -> list[tuple[str, str, bool]]:
@@ -300,7 +300,7 @@ def bar_decision(chosen: str, against: str, runs=RUNS, runs500=HELDOUT500, alpha
                 p < alpha,
             )
         )
-    a500 = _pooled500(runs500)
+    a500 = _pool500(_read500(runs500))
     x5 = a500.get(against)
     if x5 is not None and len(x5["seeds"]) >= 2:
         c5 = a500.get(chosen)
