@@ -654,6 +654,18 @@ def test_score_grid_run_prints_its_usage_without_two_arguments(tmp_path):
     assert result.returncode == 2 and "usage: score_grid_run.sh RUN OUTDIR" in result.stderr
 
 
+def test_score_grid_run_refuses_a_bad_long_routes_count_before_it_waits(tmp_path):
+    import os
+    import subprocess
+
+    # no model.zip in tmp_path: a script that did not check LONG_ROUTES first would wait forever
+    env = os.environ | {"LONG_ROUTES": "0"}
+    result = subprocess.run(
+        ["bash", str(SCRIPTS / "score_grid_run.sh"), str(tmp_path), str(tmp_path / "out")], capture_output=True, text=True, env=env, timeout=30
+    )
+    assert result.returncode == 2 and "LONG_ROUTES must be a positive whole number, got '0'" in result.stderr
+
+
 def test_multiplier_phases_on_a_hand_made_progress_csv(tmp_path):
     mp = _load("multiplier_phases")
     path = tmp_path / "progress.csv"
