@@ -647,6 +647,70 @@ def test_bar_decision_checks_plan_txts_four_conditions_and_needs_all_of_them(tmp
     assert lines[6] == "| X | **the bar** | | **met** |" and lines[10] == "| W | **the bar** | | **not met** |"
 
 
+def test_merge_evaluations_sums_disjoint_long_routes_and_refuses_shared_seeds(tmp_path):
+    fb = _load("full_budget_table")
+    first = {"episodes": 10, "collisions": 2, "km_driven": 84.0, "arrival_rate": 0.6, "timeout_rate": 0.3, "per_episode": [{"seed": i} for i in range(10)]}
+    rest = {"episodes": 40, "collisions": 9, "km_driven": 252.0, "arrival_rate": 0.375, "timeout_rate": 0.375, "per_episode": [{"seed": i} for i in range(10, 50)]}
+    merged = fb.merge_evaluations([first, rest])
+    assert merged["episodes"] == 50 and merged["collisions"] == 11 and merged["km_driven"] == 336.0
+    assert merged["arrival_rate"] == pytest.approx(21 / 50) and merged["timeout_rate"] == pytest.approx(18 / 50)
+    assert merged["collisions_per_1000km"] == pytest.approx(1000 * 11 / 336)
+    # read() merges a tuple of files, and is None while one of them is missing
+    (tmp_path / "a.json").write_text(json.dumps(first))
+    (tmp_path / "b.json").write_text(json.dumps(rest))
+    assert fb.read((tmp_path / "a.json", tmp_path / "b.json")) == merged
+    assert fb.read((tmp_path / "a.json", tmp_path / "missing.json")) is None
+    with pytest.raises(ValueError, match=r"share episode seeds \[9\]"):
+        fb.merge_evaluations([first, {**rest, "per_episode": [{"seed": i} for i in range(9, 49)]}])
+
+
+def test_second_test_decision_adds_the_unseen_seed_alone_at_the_halved_level(tmp_path):
+    fb = _load("full_budget_table")
+
+    def metrics(name, collisions, arrival=None, km=None, episodes=50):
+        d = {"collisions": collisions, "episodes": episodes}
+        d.update({} if arrival is None else {"arrival_rate": arrival, "timeout_rate": 1.0 - arrival})
+        d.update({} if km is None else {"km_driven": km})
+        (tmp_path / name).write_text(json.dumps(d))
+        return tmp_path / name
+
+    runs = [
+        ("C", 0, "4e6", metrics("c0.json", 0, 0.98), metrics("c0l.json", 1, km=588.0)),
+        ("C", 1, "4e6", metrics("c1.json", 0, 1.0), metrics("c1l.json", 1, km=597.0)),
+        ("W", 0, "4e6", metrics("w0.json", 1, 0.0), metrics("w0l.json", 3, km=300.0)),  # the unseen seed
+        ("W", 1, "4e6", metrics("w1.json", 2, 0.0), metrics("w1l.json", 11, km=336.0)),
+    ]
+    runs500 = [
+        ("C", 0, "4e6", metrics("c0_500.json", 1, 0.972, episodes=500)),
+        ("C", 1, "4e6", metrics("c1_500.json", 0, 0.982, episodes=500)),
+        ("W", 0, "4e6", metrics("w0_500.json", 4, 0.0, episodes=500)),
+        ("W", 1, "4e6", metrics("w1_500.json", 11, 0.006, episodes=500)),
+    ]
+    rows = fb.second_test_decision("C", "W", 0, runs, runs500)
+    assert len(rows) == 6 and [met for *_, met in rows] == [True, True, True, True, False, False]
+    assert rows[2][0] == "fewer collisions per km on the long route, one-sided p < 0.025"
+    p_long0 = fb.rate_fewer(2, 1185.0, 3, 300.0)
+    assert rows[4] == (
+        "fewer collisions per km on the long route than its seed 0 alone, one-sided p < 0.025",
+        f"2 in 1185 km against 3 in 300 km, p = {p_long0:.2g}",
+        False,
+    )
+    # 1 of 1000 against 4 of 500: p = 0.045 meets the first test's 0.05, not the second's 0.025
+    assert 0.025 < fb.fisher_fewer(1, 1000, 4, 500) < 0.05 and rows[5][1].startswith("1 of 1000 against 4 of 500")
+    table = fb.rows_table("C", {"W": rows}).splitlines()
+    assert len(table) == 2 + 6 + 1 and table[-1] == "| W | **the bar** | | **not met** |"
+    # more collisions on the unseen seed: all six hold
+    runs[2] = ("W", 0, "4e6", metrics("w0.json", 1, 0.0), metrics("w0l.json", 6, km=300.0))
+    runs500[2] = ("W", 0, "4e6", metrics("w0_500.json", 7, 0.0, episodes=500))
+    assert all(met for *_, met in fb.second_test_decision("C", "W", 0, runs, runs500))
+    # without the unseen seed's 500 set the test cannot be met
+    rows = fb.second_test_decision("C", "W", 0, runs, runs500[:2] + runs500[3:])
+    assert rows[3] == ("fewer collisions on the 500 sets, one-sided p < 0.025", "the other arm has no 500 set for two seeds", False)
+    assert rows[5] == ("fewer collisions on the 500 sets than its seed 0 alone", "seed 0 has no 500 set", False)
+    with pytest.raises(ValueError, match="for seed 2"):
+        fb.second_test_decision("C", "W", 2, runs, runs500)
+
+
 def test_score_grid_run_prints_its_usage_without_two_arguments(tmp_path):
     import subprocess
 

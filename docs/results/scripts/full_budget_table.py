@@ -80,10 +80,17 @@ RUNS = [
     # each seed resumed from its checkpoints over three sessions to 4e6, scored by score_grid_run.sh
     ("DSAC-H, chosen settings from scratch (dsach_demonstrations)", 0, "4e6", D / "dsach_demonstrations_seed0/heldout_metrics.json", D / "dsach_demonstrations_seed0/long_route_metrics.json"),
     ("DSAC-H, chosen settings from scratch (dsach_demonstrations)", 1, "4e6", D / "dsach_demonstrations_seed1/heldout_metrics.json", D / "dsach_demonstrations_seed1/long_route_metrics.json"),
+    # the second test against dsaclag_tuned (plan.txt, 09:52 UTC, thirty-first session): seed 0
+    # trained again from scratch, both seeds on all 50 long routes (seed 1's: routes 0-9 and 10-49)
+    ("DSACLag (dsaclag_tuned), full exposure: all 50 long routes", 0, "4e6", G / "dsaclag_tuned_seed0_run2/heldout_metrics.json", G / "dsaclag_tuned_seed0_run2/long_route_metrics.json", "second run"),
+    ("DSACLag (dsaclag_tuned), full exposure: all 50 long routes", 1, "4e6", G / "dsaclag_tuned_seed1/heldout_metrics_4e6.json", (G / "dsaclag_tuned_seed1/long_route_10_metrics_4e6.json", G / "dsaclag_tuned_seed1/long_route_routes10-49_metrics_4e6.json")),
 ]  # fmt: skip
 # the sixth arm (plan.txt, 01:07 UTC, twenty-eighth session): DSAC-H with the chosen settings from
 # scratch; its bar is decided by plan.txt's rule of 04:05 UTC, twenty-ninth session (bar_decision)
 DEMONSTRATIONS_ARM = "DSAC-H, chosen settings from scratch (dsach_demonstrations)"
+# the second test's arm (plan.txt, 09:52 UTC, thirty-first session) and its seed not seen before the rule
+FULL_EXPOSURE_LAG_ARM = "DSACLag (dsaclag_tuned), full exposure: all 50 long routes"
+UNSEEN_SEED = 0
 # the arms the issue's third bar compares DSAC-H with
 BASELINES = [
     "DSAC (dsac_tuned)",
@@ -109,6 +116,8 @@ HELDOUT500 = [
     ("DSAC-H, paper config (dsach)", 1, "4e6", G / "dsach_seed1/heldout500_metrics.json"),
     ("DSAC-H, chosen settings from scratch (dsach_demonstrations)", 0, "4e6", D / "dsach_demonstrations_seed0/heldout500_metrics.json"),
     ("DSAC-H, chosen settings from scratch (dsach_demonstrations)", 1, "4e6", D / "dsach_demonstrations_seed1/heldout500_metrics.json"),
+    ("DSACLag (dsaclag_tuned), full exposure: all 50 long routes", 0, "4e6", G / "dsaclag_tuned_seed0_run2/heldout500_metrics.json"),
+    ("DSACLag (dsaclag_tuned), full exposure: all 50 long routes", 1, "4e6", G / "dsaclag_tuned_seed1/heldout500_metrics.json"),
 ]  # fmt: skip
 
 HEADER = (
@@ -117,8 +126,33 @@ HEADER = (
 )
 
 
-def read(path: Path | None) -> dict | None:
+def read(path: Path | tuple[Path, ...] | None) -> dict | None:
+    """A metrics file, or several of one model on disjoint episodes merged (``merge_evaluations``);
+    None where a file is missing."""
+    if isinstance(path, tuple):
+        parts = [read(part) for part in path]
+        return None if None in parts else merge_evaluations(parts)
     return json.loads(path.read_text()) if path is not None and path.is_file() else None
+
+
+def merge_evaluations(parts: list[dict]) -> dict:
+    """Evaluations of one model on disjoint episode seeds (say long routes 0-9 and 10-49) as one:
+    episodes, collisions and km summed, arrival and time-out rates weighted by episodes, the rate
+    per 1000 km from the sums. Overlapping seeds would count an episode twice: a ValueError."""
+    seeds = [e["seed"] for part in parts for e in part.get("per_episode", [])]
+    if len(seeds) != len(set(seeds)):
+        raise ValueError(f"the evaluations share episode seeds {sorted({x for x in seeds if seeds.count(x) > 1})[:5]}")
+    n = sum(int(part["episodes"]) for part in parts)
+    collisions = sum(int(part["collisions"]) for part in parts)
+    km = sum(float(part["km_driven"]) for part in parts)
+    return {
+        "episodes": n,
+        "collisions": collisions,
+        "km_driven": km,
+        "collisions_per_1000km": 1000 * collisions / km if km > 0 else float("nan"),
+        "arrival_rate": sum(part["arrival_rate"] * int(part["episodes"]) for part in parts) / n,
+        "timeout_rate": sum(part["timeout_rate"] * int(part["episodes"]) for part in parts) / n,
+    }
 
 
 def _km(km: float) -> str:
@@ -265,6 +299,25 @@ def table500(runs=HELDOUT500, chosen: str | None = None) -> str:
     return "\n".join(lines)
 
 
+def _long_condition(c: dict, x: dict, alpha: float, than: str = "") -> tuple[str, str, bool]:
+    """Fewer collisions per km for pooled arm ``c`` than ``x`` on the long route, one-sided p < ``alpha``."""
+    condition = f"fewer collisions per km on the long route{than}, one-sided p < {alpha:g}"
+    if c["long"] is None or x["long"] is None:
+        return (condition, "no long route for every seed of both arms", False)
+    p = rate_fewer(c["long"][0], c["long"][1], x["long"][0], x["long"][1])
+    return (condition, f"{c['long'][0]} in {c['long'][1]:.0f} km against {x['long'][0]} in {x['long'][1]:.0f} km, p = {p:.2g}", p < alpha)
+
+
+def _condition500(c5: dict | None, x5: dict, alpha: float, than: str = "") -> tuple[str, str, bool]:
+    """Fewer collisions on the 500 sets for ``c5`` than ``x5`` (``_pool500`` entries), one-sided
+    Fisher p < ``alpha``; not met where the chosen arm lacks the 500 set for two seeds."""
+    if c5 is None or len(c5["seeds"]) < 2:
+        return (f"fewer collisions on the 500 sets{than}", "the chosen arm has no 500 set for two seeds", False)
+    p = fisher_fewer(c5["collisions"], c5["n"], x5["collisions"], x5["n"])
+    measurement = f"{c5['collisions']} of {c5['n']} against {x5['collisions']} of {x5['n']}, p = {p:.2g}"
+    return (f"fewer collisions on the 500 sets{than}, one-sided p < {alpha:g}", measurement, p < alpha)
+
+
 def bar_decision(chosen: str, against: str, runs=RUNS, runs500=HELDOUT500, alpha: float = 0.05) -> list[tuple[str, str, bool]]:
     """plan.txt's rule (04:05 UTC, twenty-ninth session) for "``chosen`` has a lower collision rate
     than ``against`` at equal or higher arrival", each arm pooled over its seeds at 4e6: (1) arrival
@@ -288,46 +341,53 @@ def bar_decision(chosen: str, against: str, runs=RUNS, runs500=HELDOUT500, alpha
             f"{c['collisions']} of {c['n']} against {x['collisions']} of {x['n']}",
             c["collisions"] / c["n"] < x["collisions"] / x["n"],
         ),
+        _long_condition(c, x, alpha),
     ]
-    if c["long"] is None or x["long"] is None:
-        rows.append(("fewer collisions per km on the long route", "no long route for every seed of both arms", False))
-    else:
-        p = rate_fewer(c["long"][0], c["long"][1], x["long"][0], x["long"][1])
-        rows.append(
-            (
-                f"fewer collisions per km on the long route, one-sided p < {alpha:g}",
-                f"{c['long'][0]} in {c['long'][1]:.0f} km against {x['long'][0]} in {x['long'][1]:.0f} km, p = {p:.2g}",
-                p < alpha,
-            )
-        )
     a500 = _pool500(_read500(runs500))
     x5 = a500.get(against)
     if x5 is not None and len(x5["seeds"]) >= 2:
-        c5 = a500.get(chosen)
-        if c5 is None or len(c5["seeds"]) < 2:
-            rows.append(("fewer collisions on the 500 sets", "the chosen arm has no 500 set for two seeds", False))
-        else:
-            p = fisher_fewer(c5["collisions"], c5["n"], x5["collisions"], x5["n"])
-            rows.append(
-                (
-                    f"fewer collisions on the 500 sets, one-sided p < {alpha:g}",
-                    f"{c5['collisions']} of {c5['n']} against {x5['collisions']} of {x5['n']}, p = {p:.2g}",
-                    p < alpha,
-                )
-            )
+        rows.append(_condition500(a500.get(chosen), x5, alpha))
     return rows
+
+
+def second_test_decision(
+    chosen: str, against: str, seed: int, runs=RUNS, runs500=HELDOUT500, alpha: float = 0.025
+) -> list[tuple[str, str, bool]]:
+    """plan.txt's second test (09:52 UTC, thirty-first session): ``bar_decision`` at ``alpha``
+    (conditions 1-4, the other arm pooled), then conditions 3 and 4 against the other arm's
+    ``seed`` alone (5-6: the seed whose numbers were not seen when the rule was written). The 500
+    condition is required here: an arm without both 500 sets does not meet it."""
+    rows = bar_decision(chosen, against, runs, runs500, alpha)
+    if len(rows) < 4:
+        rows.append((f"fewer collisions on the 500 sets, one-sided p < {alpha:g}", "the other arm has no 500 set for two seeds", False))
+    than = f" than its seed {seed} alone"
+    alone = pooled([r for r in runs if r[0] == chosen or (r[0] == against and r[1] == seed)])
+    if against not in alone:
+        raise ValueError(f"no scored 4e6 model of the arm {against!r} for seed {seed}")
+    rows.append(_long_condition(alone[chosen], alone[against], alpha, than))
+    a500 = _pool500(_read500(runs500))
+    x5 = _pool500(_read500([r for r in runs500 if r[0] == against and r[1] == seed])).get(against)
+    if x5 is None:
+        rows.append((f"fewer collisions on the 500 sets{than}", f"seed {seed} has no 500 set", False))
+    else:
+        rows.append(_condition500(a500.get(chosen), x5, alpha, than))
+    return rows
+
+
+def rows_table(chosen: str, decisions: dict[str, list[tuple[str, str, bool]]]) -> str:
+    """Decision rows (``bar_decision`` or ``second_test_decision``) against each arm as a table."""
+    lines = [f"| against | condition for {chosen} | measurement | met |", "|---" * 4 + "|"]
+    for other, rows in decisions.items():
+        for condition, measurement, met in rows:
+            lines.append(f"| {other} | {condition} | {measurement} | {'yes' if met else 'no'} |")
+        lines.append(f"| {other} | **the bar** | | **{'met' if all(m for *_, m in rows) else 'not met'}** |")
+    return "\n".join(lines)
 
 
 def decision_table(chosen: str, against: list[str] | None = None, runs=RUNS, runs500=HELDOUT500) -> str:
     """``bar_decision`` of ``chosen`` against each other pooled arm (or those named), one row per condition."""
     others = against if against is not None else [arm for arm in pooled(runs) if arm != chosen]
-    lines = [f"| against | condition for {chosen} | measurement | met |", "|---" * 4 + "|"]
-    for other in others:
-        rows = bar_decision(chosen, other, runs, runs500)
-        for condition, measurement, met in rows:
-            lines.append(f"| {other} | {condition} | {measurement} | {'yes' if met else 'no'} |")
-        lines.append(f"| {other} | **the bar** | | **{'met' if all(m for *_, m in rows) else 'not met'}** |")
-    return "\n".join(lines)
+    return rows_table(chosen, {other: bar_decision(chosen, other, runs, runs500) for other in others})
 
 
 def table(runs=RUNS, references=REFERENCES) -> str:
@@ -351,3 +411,6 @@ if __name__ == "__main__":
         print(table500(chosen=DEMONSTRATIONS_ARM))
         print()
         print(decision_table(DEMONSTRATIONS_ARM, BASELINES))
+    if {UNSEEN_SEED, 1} <= {seed for seed, _ in pooled().get(FULL_EXPOSURE_LAG_ARM, {"seeds": []})["seeds"]}:
+        print()
+        print(rows_table(DEMONSTRATIONS_ARM, {FULL_EXPOSURE_LAG_ARM: second_test_decision(DEMONSTRATIONS_ARM, FULL_EXPOSURE_LAG_ARM, UNSEEN_SEED)}))
