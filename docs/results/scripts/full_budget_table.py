@@ -27,7 +27,11 @@ Once the sixth arm (DSAC-H with the chosen settings from scratch, dsach_demonstr
 scored 4e6 models, the script adds the pooled tables tested against it and plan.txt's decision
 of the third bar for it against each baseline (bar_decision: arrival >= the baseline's and fewer
 collisions on the scenarios, fewer per km on the long route with p < 0.05, and fewer on the 500
-sets with p < 0.05 where the baseline has them for two seeds).
+sets with p < 0.05 where the baseline has them for two seeds). Once dsaclag_tuned's seed 0 is
+trained again and scored with its full exposure (all 50 long routes and the 500 set; plan.txt,
+09:52 UTC, thirty-first session), it prints plan.txt's second test against that arm
+(second_test_decision: the four conditions at p < 0.025, and the long route and the 500 set
+against the retrained seed 0 alone).
 """
 
 from __future__ import annotations
@@ -83,7 +87,7 @@ RUNS = [
     # the second test against dsaclag_tuned (plan.txt, 09:52 UTC, thirty-first session): seed 0
     # trained again from scratch, both seeds on all 50 long routes (seed 1's: routes 0-9 and 10-49)
     ("DSACLag (dsaclag_tuned), full exposure: all 50 long routes", 0, "4e6", G / "dsaclag_tuned_seed0_run2/heldout_metrics.json", G / "dsaclag_tuned_seed0_run2/long_route_metrics.json", "second run"),
-    ("DSACLag (dsaclag_tuned), full exposure: all 50 long routes", 1, "4e6", G / "dsaclag_tuned_seed1/heldout_metrics_4e6.json", (G / "dsaclag_tuned_seed1/long_route_10_metrics_4e6.json", G / "dsaclag_tuned_seed1/long_route_routes10-49_metrics_4e6.json")),
+    ("DSACLag (dsaclag_tuned), full exposure: all 50 long routes", 1, "4e6", G / "dsaclag_tuned_seed1/heldout_metrics_4e6.json", (G / "dsaclag_tuned_seed1/long_route_10_metrics_4e6.json", G / "dsaclag_tuned_seed1/long_route_routes10-49_metrics_4e6.json"), "long route: routes 0-9 and 10-49"),
 ]  # fmt: skip
 # the sixth arm (plan.txt, 01:07 UTC, twenty-eighth session): DSAC-H with the chosen settings from
 # scratch; its bar is decided by plan.txt's rule of 04:05 UTC, twenty-ninth session (bar_decision)
