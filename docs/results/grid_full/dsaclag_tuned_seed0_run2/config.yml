@@ -1,0 +1,54 @@
+args:
+  algo: dsaclag
+  env: multilane-v0
+  conf_file: /work/main/sb3_dsach/zoo_configs/dsaclag_tuned.yml
+  hyperparams: null
+  timesteps: 4000000
+  seed: 0
+  log_dir: /work/runs/grid_full_lag_seed0/runs/dsaclag_tuned_seed0
+  checkpoint_freq: 400000
+  keep_checkpoints: 2
+  resume: false
+  init_model: null
+  demonstrations: 0
+  driver_labels: 0
+  brake_label_repeat: 1
+  label_lane: held
+  demonstration_noise:
+  - 0.0
+  demonstration_driver: idm
+  eval_freq: 200000
+  eval_episodes: 20
+  vec_env: auto
+  device: auto
+  num_threads: -1
+  no_tensorboard: false
+  progress_bar: false
+  verbose: 0
+conf_file: /work/main/sb3_dsach/zoo_configs/dsaclag_tuned.yml
+hyperparams:
+  n_timesteps: 4000000
+  policy: MlpPolicy
+  cost_limit: 25.0
+  lagrangian_method: dual
+  lagrangian_lr: 0.005
+  n_envs: 20
+  train_freq: 1
+  gradient_steps: 1
+  batch_size: 256
+  learning_rate: 0.0001
+  actor_learning_rate: 0.0003
+  alpha_learning_rate: 0.0003
+  gamma: 0.99
+  tau: 0.005
+  policy_delay: 2
+  ent_coef: auto
+  target_entropy: auto
+  buffer_size: 1000000
+  learning_starts: 10000
+  replay_buffer_class: sb3_dsach.replay.prioritized.HierarchicalPrioritizedReplayBuffer
+  replay_buffer_kwargs: dict()
+  actor_importance_weights: true
+  target_update_schedule: critic
+  scale_entropy: false
+  policy_kwargs: dict(net_arch=[256, 256, 256], activation_fn=nn.GELU)
