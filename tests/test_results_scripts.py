@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import json
 import sys
@@ -602,15 +603,20 @@ def test_full_budget_500_table_rows_per_model_and_pools_only_arms_with_two_seeds
     assert fb.table500(runs).splitlines()[7].endswith("| - |")  # no chosen arm: no test
 
 
+def _decision_metrics(tmp_path, name, collisions, arrival=None, km=None, episodes=50):
+    """A hand-made metrics file for the bar decisions: collisions and episodes, arrival (with its
+    time-out rate) and km where given; returns its path."""
+    d = {"collisions": collisions, "episodes": episodes}
+    d.update({} if arrival is None else {"arrival_rate": arrival, "timeout_rate": 1.0 - arrival})
+    d.update({} if km is None else {"km_driven": km})
+    (tmp_path / name).write_text(json.dumps(d))
+    return tmp_path / name
+
+
 def test_bar_decision_checks_plan_txts_four_conditions_and_needs_all_of_them(tmp_path):
     fb = _load("full_budget_table")
 
-    def metrics(name, collisions, arrival=None, km=None, episodes=50):
-        d = {"collisions": collisions, "episodes": episodes}
-        d.update({} if arrival is None else {"arrival_rate": arrival, "timeout_rate": 1.0 - arrival})
-        d.update({} if km is None else {"km_driven": km})
-        (tmp_path / name).write_text(json.dumps(d))
-        return tmp_path / name
+    metrics = functools.partial(_decision_metrics, tmp_path)
 
     runs = [
         ("C", 0, "4e6", metrics("c0.json", 0, 0.98), metrics("c0l.json", 1, km=600.0)),
@@ -667,12 +673,7 @@ def test_merge_evaluations_sums_disjoint_long_routes_and_refuses_shared_seeds(tm
 def test_second_test_decision_adds_the_unseen_seed_alone_at_the_halved_level(tmp_path):
     fb = _load("full_budget_table")
 
-    def metrics(name, collisions, arrival=None, km=None, episodes=50):
-        d = {"collisions": collisions, "episodes": episodes}
-        d.update({} if arrival is None else {"arrival_rate": arrival, "timeout_rate": 1.0 - arrival})
-        d.update({} if km is None else {"km_driven": km})
-        (tmp_path / name).write_text(json.dumps(d))
-        return tmp_path / name
+    metrics = functools.partial(_decision_metrics, tmp_path)
 
     runs = [
         ("C", 0, "4e6", metrics("c0.json", 0, 0.98), metrics("c0l.json", 1, km=588.0)),

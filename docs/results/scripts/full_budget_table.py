@@ -369,8 +369,9 @@ def second_test_decision(
     if against not in alone:
         raise ValueError(f"no scored 4e6 model of the arm {against!r} for seed {seed}")
     rows.append(_long_condition(alone[chosen], alone[against], alpha, than))
-    a500 = _pool500(_read500(runs500))
-    x5 = _pool500(_read500([r for r in runs500 if r[0] == against and r[1] == seed])).get(against)
+    found = _read500(runs500)
+    a500 = _pool500(found)
+    x5 = _pool500([f for f in found if f[0] == against and f[1] == seed]).get(against)
     if x5 is None:
         rows.append((f"fewer collisions on the 500 sets{than}", f"seed {seed} has no 500 set", False))
     else:
