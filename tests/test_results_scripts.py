@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import importlib.util
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -710,6 +711,36 @@ def test_second_test_decision_adds_the_unseen_seed_alone_at_the_halved_level(tmp
     assert rows[5] == ("fewer collisions on the 500 sets than its seed 0 alone", "seed 0 has no 500 set", False)
     with pytest.raises(ValueError, match="for seed 2"):
         fb.second_test_decision("C", "W", 2, runs, runs500)
+
+
+def test_second_test_power_on_hand_cases_and_against_a_simulation():
+    sp = _load("second_test_power")
+    fb = _load("full_budget_table")
+    # the retrained seed 0's 128 km needed 3 collisions against the chosen arm's 2 in 1185 km
+    assert fb.rate_fewer(2, 1185.0, 2, 128.0) > 0.025 > fb.rate_fewer(2, 1185.0, 3, 128.0)
+    assert sp.min_events_to_pass(2, 1185.0, 128.0) == 3
+    assert sp.min_events_to_pass(2, 1185.0, 128.0, alpha=0.05) == 2  # p = 0.0499 with 2
+    assert sp.min_events_to_pass(0, 100.0, 100.0) == 6  # p = 0.5^k: 0.031 at 5, 0.016 at 6
+    assert sp.min_events_to_pass(50, 1.0, 1e6, max_events=10) is None  # the chosen arm collides far more
+    assert sum(sp.poisson_pmf(k, 3.5) for k in range(60)) == pytest.approx(1.0)
+    # chosen arm with no collisions in equal km: power = P(K >= 6), K ~ Poisson(rate * km)
+    mean = 0.02 * 300.0
+    tail = 1.0 - sum(math.exp(-mean) * mean**k / math.factorial(k) for k in range(6))
+    assert sp.rate_test_power(0.02, 300.0, 300.0, chosen_events=0) == pytest.approx(tail)
+    # both arms drawn anew: against a simulation of the same test
+    rng = np.random.default_rng(0)
+    a, k = rng.poisson(0.002 * 1185.0, 4000), rng.poisson(0.02 * 300.0, 4000)
+    simulated = np.mean([fb.rate_fewer(int(x), 1185.0, int(y), 300.0) < 0.025 for x, y in zip(a, k)])
+    assert sp.rate_test_power(0.02, 300.0, 1185.0, chosen_rate=0.002) == pytest.approx(simulated, abs=0.03)
+    # more km, more power here; the scan returns a km that reaches the power and one 10 km short that does not
+    assert sp.rate_test_power(0.02, 600.0, 1185.0, chosen_events=2) > sp.rate_test_power(0.02, 150.0, 1185.0, chosen_events=2)
+    need = sp.km_for_power(0.02, 1185.0, chosen_events=2)
+    assert sp.rate_test_power(0.02, need, 1185.0, chosen_events=2) >= 0.8 > sp.rate_test_power(0.02, need - 10.0, 1185.0, chosen_events=2)
+    assert sp.km_for_power(0.0, 1185.0, chosen_events=2, max_km=200.0) is None  # an arm that never collides
+    with pytest.raises(ValueError, match="exactly one of chosen_events and chosen_rate"):
+        sp.rate_test_power(0.02, 300.0, 1185.0, chosen_events=2, chosen_rate=0.002)
+    with pytest.raises(ValueError, match="other_rate must be >= 0, got -0.1"):
+        sp.rate_test_power(-0.1, 300.0, 1185.0, chosen_events=2)
 
 
 def test_score_grid_run_prints_its_usage_without_two_arguments(tmp_path):

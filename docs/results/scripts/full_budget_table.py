@@ -322,13 +322,16 @@ def _condition500(c5: dict | None, x5: dict, alpha: float, than: str = "") -> tu
     return (f"fewer collisions on the 500 sets{than}, one-sided p < {alpha:g}", measurement, p < alpha)
 
 
-def bar_decision(chosen: str, against: str, runs=RUNS, runs500=HELDOUT500, alpha: float = 0.05) -> list[tuple[str, str, bool]]:
+def bar_decision(
+    chosen: str, against: str, runs=RUNS, runs500=HELDOUT500, alpha: float = 0.05, require500: bool = False
+) -> list[tuple[str, str, bool]]:
     """plan.txt's rule (04:05 UTC, twenty-ninth session) for "``chosen`` has a lower collision rate
     than ``against`` at equal or higher arrival", each arm pooled over its seeds at 4e6: (1) arrival
     on the scenarios >= the other's, (2) fewer collisions there (point estimate), (3) fewer
     collisions per km on the long route, one-sided p < ``alpha``, (4) where the other arm has the
-    500 set for two or more seeds, fewer collisions there, one-sided p < ``alpha``. One
-    (condition, measurement, met) row per condition; the bar is met if every row is."""
+    500 set for two or more seeds, fewer collisions there, one-sided p < ``alpha``. With
+    ``require500`` condition 4 is always there, and not met where the other arm lacks those 500
+    sets. One (condition, measurement, met) row per condition; the bar is met if every row is."""
     arms = pooled(runs)
     for name in (chosen, against):
         if name not in arms:
@@ -351,6 +354,8 @@ def bar_decision(chosen: str, against: str, runs=RUNS, runs500=HELDOUT500, alpha
     x5 = a500.get(against)
     if x5 is not None and len(x5["seeds"]) >= 2:
         rows.append(_condition500(a500.get(chosen), x5, alpha))
+    elif require500:
+        rows.append((f"fewer collisions on the 500 sets, one-sided p < {alpha:g}", "the other arm has no 500 set for two seeds", False))
     return rows
 
 
@@ -361,9 +366,7 @@ def second_test_decision(
     (conditions 1-4, the other arm pooled), then conditions 3 and 4 against the other arm's
     ``seed`` alone (5-6: the seed whose numbers were not seen when the rule was written). The 500
     condition is required here: an arm without both 500 sets does not meet it."""
-    rows = bar_decision(chosen, against, runs, runs500, alpha)
-    if len(rows) < 4:
-        rows.append((f"fewer collisions on the 500 sets, one-sided p < {alpha:g}", "the other arm has no 500 set for two seeds", False))
+    rows = bar_decision(chosen, against, runs, runs500, alpha, require500=True)
     than = f" than its seed {seed} alone"
     alone = pooled([r for r in runs if r[0] == chosen or (r[0] == against and r[1] == seed)])
     if against not in alone:
