@@ -8,7 +8,8 @@ Condition 5 is ``full_budget_table.rate_fewer`` (the conditional binomial on col
 p < 0.025. The chosen arm (dsach_demonstrations, both seeds) has 2 collisions in 1185 km. The
 retrained dsaclag_tuned seed 0 has 1 in 128 km, because it waits (0.9 m/s). The script prints:
 
-- the fewest collisions seed 0 would have needed in its 128 km to meet the condition;
+- the fewest collisions seed 0 would have needed in its 128 km to meet the condition, and the km
+  a chosen arm with no collision at all would need against seed 0's 1 in 128 km;
 - the power of the condition (the chance of p < 0.025) for a range of true rates of that arm and
   of the km it is made to drive. Two cases: the chosen arm's 2 in 1185 km held fixed, as the test
   had them, and a fresh draw of both arms at the chosen arm's measured rate;
@@ -70,6 +71,17 @@ def min_events_to_pass(
         mid = (low + high) // 2
         low, high = (low, mid) if passes(mid) else (mid, high)
     return high
+
+
+def km_to_pass_without_collisions(other_events: int, other_km: float, alpha: float = ALPHA) -> float | None:
+    """The km beyond which a chosen arm with no collision at all gets p < ``alpha`` against the
+    other arm's ``other_events`` in ``other_km``: p = (other_km / (km + other_km)) ** other_events,
+    so km > other_km * (alpha ** (-1 / other_events) - 1). None where the other arm has none."""
+    if other_events < 0:
+        raise ValueError(f"other_events must be >= 0, got {other_events}")
+    if other_events == 0:
+        return None
+    return other_km * (alpha ** (-1.0 / other_events) - 1.0)
 
 
 def rate_test_power(
@@ -144,6 +156,11 @@ def main() -> None:
         f"fewest collisions of seed {UNSEEN_SEED} in its {seed_km:.0f} km for p < {ALPHA:g}: {k_min} "
         f"(p = {rate_fewer(chosen_events, chosen_km, k_min, seed_km):.2g}; with {k_min - 1}: "
         f"p = {rate_fewer(chosen_events, chosen_km, k_min - 1, seed_km):.2g})"
+    )
+    perfect = km_to_pass_without_collisions(seed_events, seed_km)
+    print(
+        f"a chosen arm with no collision at all against seed {UNSEEN_SEED}'s {seed_events} in {seed_km:.0f} km: "
+        f"p < {ALPHA:g} only beyond {perfect:.0f} km of its driving"
     )
     rates = [
         (f"seed {UNSEEN_SEED}'s own estimate", seed_events / seed_km),
