@@ -724,8 +724,7 @@ def test_second_test_power_on_hand_cases_and_against_a_simulation():
     assert sp.min_events_to_pass(50, 1.0, 1e6, max_events=10) is None  # the chosen arm collides far more
     assert sum(sp.poisson_pmf(k, 3.5) for k in range(60)) == pytest.approx(1.0)
     # a chosen arm that never collides: p = 128 / (km + 128) against 1 in 128 km, so km > 4992
-    km = sp.km_to_pass_without_collisions(1, 128.0)
-    assert km == pytest.approx(128.0 * 39.0)
+    assert sp.km_to_pass_without_collisions(1, 128.0) == pytest.approx(128.0 * 39.0)
     for events in (1, 3):
         km = sp.km_to_pass_without_collisions(events, 128.0)
         assert fb.rate_fewer(0, 1.001 * km, events, 128.0) < 0.025 <= fb.rate_fewer(0, 0.999 * km, events, 128.0)

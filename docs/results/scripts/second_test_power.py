@@ -10,8 +10,8 @@ retrained dsaclag_tuned seed 0 has 1 in 128 km, because it waits (0.9 m/s). The 
 
 - the fewest collisions seed 0 would have needed in its 128 km to meet the condition, and the km
   a chosen arm with no collision at all would need against seed 0's 1 in 128 km;
-- the power of the condition (the chance of p < 0.025) for a range of true rates of that arm and
-  of the km it is made to drive. Two cases: the chosen arm's 2 in 1185 km held fixed, as the test
+- the power of the condition (the chance of p < 0.025) for two true rates of that arm (seed 0's
+  own estimate and the pooled arm's) and three distances it is made to drive. Two cases: the chosen arm's 2 in 1185 km held fixed, as the test
   had them, and a fresh draw of both arms at the chosen arm's measured rate;
 - how many km of seed 0's driving 80 % power needs, and the hours of scoring that takes. The hours
   use seed 0's own scoring speed: km per wall-clock second of its 50 long routes, 2 envs.
@@ -125,8 +125,8 @@ def km_for_power(
     alpha: float = ALPHA,
     max_km: float = 1e5,
 ) -> float | None:
-    """The fewest km of the other arm, in steps of 10 km, at which ``rate_test_power`` reaches
-    ``power``; None if it does not by ``max_km``. The power is not monotone in the km (the
+    """The fewest km of the other arm at which ``rate_test_power`` reaches ``power``, in steps of
+    10 km up to 2000 km and of 100 km beyond; None if it does not by ``max_km``. The power is not monotone in the km (the
     counts are discrete), so this is a scan, not a bisection."""
     km = 10.0
     while km <= max_km:
