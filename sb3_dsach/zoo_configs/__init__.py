@@ -1,7 +1,8 @@
 """The rl-zoo3 style hyper-parameter files shipped with the package (``<algo>.yml``).
 
-One file per algorithm, one entry per env id (``multilane-v0`` holds the paper's values) plus
-``default``; named variants sit beside them as ``<algo>_<name>.yml`` (``dsach_tuned.yml``: DSAC-H
+One file per algorithm, one entry per env id (``multilane-v0`` holds the paper's values,
+``Pendulum-v1`` a quick check); a ``default`` entry, where a copied file adds one, serves any
+other env. Named variants sit beside them as ``<algo>_<name>.yml`` (``dsach_tuned.yml``: DSAC-H
 with the learning issue's fixes, docs/results.md), and ``--conf-file dsach_tuned`` finds them by
 name. Both trainers use the bundled file when no ``--conf-file`` is given:
 ``sb3-dsach train`` and ``sb3-dsach zoo train`` (also with ``-optimize``); ``zoo enjoy`` and

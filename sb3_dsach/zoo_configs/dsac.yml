@@ -1,5 +1,5 @@
 # rl-zoo3 hyper-parameters for DSAC-T (sb3_dsach.DSAC), the paper's baseline: reward only, costs ignored.
-#   sb3-dsach zoo train --algo dsac --env multilane-v0 --conf-file zoo_configs/dsac.yml
+#   sb3-dsach zoo train --algo dsac --env multilane-v0 --conf-file dsac   (the bundled sb3_dsach/zoo_configs/dsac.yml, found by name)
 # Values marked "paper" are from the DSAC-H paper's table "Training hyper-parameters" (the
 # backbone's settings are shared with DSAC-H so the comparison isolates the harmonic step);
 # the others follow the DSAC-T reference implementation (GOPS).

@@ -32,6 +32,3 @@ multilane-v0:
   target_update_schedule: 'critic'   # Polyak the critic targets at every critic step (paper: actor steps)
   # DSAC-T reference networks: three hidden layers of 256 with GELU for actor and critics.
   policy_kwargs: "dict(net_arch=[256, 256, 256], activation_fn=nn.GELU)"
-
-# A small check that trains in minutes on a CPU. DSAC ignores the cost; the wrapper puts it
-# into info["cost"] anyway so that runs are comparable with DSACH's.

@@ -1,5 +1,5 @@
 # rl-zoo3 hyper-parameters for DSAC-H (sb3_dsach.DSACH).
-#   sb3-dsach zoo train --algo dsach --env multilane-v0 --conf-file zoo_configs/dsach.yml
+#   sb3-dsach zoo train --algo dsach --env multilane-v0 --conf-file dsach   (the bundled sb3_dsach/zoo_configs/dsach.yml, found by name)
 # Values marked "paper" are from the paper's table "Training hyper-parameters" (and lambda from
 # its environment table); the others follow the DSAC-T reference implementation (GOPS).
 

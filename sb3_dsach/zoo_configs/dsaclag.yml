@@ -1,6 +1,6 @@
 # rl-zoo3 hyper-parameters for the Lagrangian baseline (sb3_dsach.DSACLag): DSAC-H's critics,
 # actor loss (alpha log pi - Q_r + lambda_L Q_c) / (1 + lambda_L), lambda_L by dual ascent.
-#   sb3-dsach zoo train --algo dsaclag --env Pendulum-v1 --conf-file zoo_configs/dsaclag.yml
+#   sb3-dsach zoo train --algo dsaclag --env Pendulum-v1 --conf-file dsaclag   (the bundled sb3_dsach/zoo_configs/dsaclag.yml, found by name)
 #
 multilane-v0:
   # Everything as in dsach.yml (the paper's values; see the comments there) except the actor

@@ -1,5 +1,5 @@
 # rl-zoo3 hyper-parameters for Stable-Baselines3's SAC as a yardstick next to DSAC and DSACH.
-#   sb3-dsach zoo train --algo sac --env multilane-v0 --conf-file zoo_configs/sac.yml
+#   sb3-dsach zoo train --algo sac --env multilane-v0 --conf-file sac   (the bundled sb3_dsach/zoo_configs/sac.yml, found by name)
 # Same data budget, update ratio, batch and networks as zoo_configs/dsach.yml, so differences
 # come from the algorithm. SAC has one learning rate for actor, critics and alpha.
 
