@@ -262,6 +262,28 @@ def test_replay_buffer_round_trip_is_exact_and_compact(tmp_path, buffer_size):
         assert size < tree_bytes + rows_bytes / 100
 
 
+def test_compact_buffer_keeps_arrays_that_only_happen_to_have_buffer_size_entries():
+    import pickle
+
+    from gymnasium import spaces
+
+    from sb3_dsach.replay.prioritized import EVENT_TYPES, HierarchicalPrioritizedReplayBuffer
+    from sb3_dsach.workflow.checkpoint import _CompactReplayBuffer, _expand_buffer
+
+    # 4 rows: the buffer's type_counts (one per event type) has 4 entries too, but is not per-row
+    assert len(EVENT_TYPES) == 4
+    box = spaces.Box(-1, 1, (3,), np.float32)
+    buf = HierarchicalPrioritizedReplayBuffer(4, box, spaces.Box(-1, 1, (2,), np.float32), device="cpu")
+    for event in ("normal", "collision"):
+        buf.add(np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 2)), np.zeros(1), np.array([False]), [{"cost": 1.0, "event": event}])
+    compact = _CompactReplayBuffer(buf)
+    assert "type_counts" not in compact.shapes and {"observations", "event_types", "costs"} <= set(compact.shapes)
+    loaded = _expand_buffer(pickle.loads(pickle.dumps(compact)))
+    _assert_same_buffer(buf, loaded)
+    assert loaded.type_counts.tolist() == buf.type_counts.tolist() == [1, 0, 1, 0]  # normal, collision
+    assert loaded.sample(8).rewards.shape == (8, 1)
+
+
 def test_resume_with_another_number_of_envs_is_refused(trained):
     from stable_baselines3.common.env_util import make_vec_env
 

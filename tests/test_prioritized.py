@@ -68,6 +68,17 @@ def test_beta_is_annealed_from_its_initial_to_its_final_value():
     assert buf.importance_exponent == pytest.approx(1.0)
     buf.set_training_progress(0.0)
     assert buf.importance_exponent == pytest.approx(0.4)
+    # the sampled weights use the annealed beta: (N P(i))^-beta over the batch's largest, P from the tree
+    buf.update_priorities(np.arange(4), np.array([1.0, 2.0, 4.0, 8.0]))
+    leaves = buf.trees[0][np.arange(4)]
+    p_i = leaves / leaves.sum()
+    for progress, beta in ((0.0, 0.4), (1.0, 1.0)):
+        buf.set_training_progress(progress)
+        np.random.seed(5)
+        batch = buf.sample(64)
+        expected = (4 * p_i[batch.indices]) ** -beta
+        np.testing.assert_allclose(batch.weights.numpy().ravel(), expected / expected.max(), rtol=1e-5)
+    assert len(set(batch.indices)) == 4
     fixed = make_buffer(["normal"] * 4, **SQUARED)
     fixed.set_training_progress(0.9)
     assert fixed.importance_exponent == 0.4
@@ -142,6 +153,20 @@ def test_bad_input_is_reported():
     lenient = make_buffer(["normal"], size=4, default_event="normal")
     lenient.add(obs, obs, np.zeros((1, 2)), np.zeros(1), np.array([False]), [{"cost": 0.0}])
     assert lenient.type_counts[0] == 2
+
+
+def test_a_refused_add_leaves_a_full_buffer_as_it_was():
+    buf = make_buffer(["collision", "normal", "normal", "braking"], size=4)
+    counts, totals = buf.type_counts.copy(), [tree.total for tree in buf.trees]
+    obs = np.zeros((1, 3))
+    for bad in ({"event": "normal"}, {"event": "normal", "cost": float("nan")}):
+        with pytest.raises((KeyError, ValueError), match="cost"):
+            buf.add(obs, obs, np.zeros((1, 2)), np.zeros(1), np.array([False]), [bad])
+        assert buf.type_counts.tolist() == counts.tolist() and buf.pos == 0
+        assert [tree.total for tree in buf.trees] == totals
+    # the next good add overwrites slot 0 (the collision) once
+    buf.add(obs, obs, np.zeros((1, 2)), np.zeros(1), np.array([False]), [{"cost": 0.0, "event": "normal"}])
+    assert buf.type_counts.tolist() == [3, 1, 0, 0] and buf.trees[EVENT_TYPES.index("collision")].total == 0.0  # normal, braking
 
 
 def test_multiple_envs_slots_map_to_env_columns():

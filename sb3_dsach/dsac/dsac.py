@@ -74,9 +74,10 @@ class DSAC(OffPolicyAlgorithm):
         ``target_update_interval``-th critic step (the actor target still with the actor), so the
         critics' targets move ``policy_delay`` times more often
     :param actor_importance_weights: with a prioritized buffer (batches with ``weights``), weight
-        the actor's per-state terms by the importance weights, normalised to mean 1 over the batch,
-        as the critic losses are (default True); False: the actor averages the prioritized batch
-        uniformly (sb3_dsach <= 0.3)
+        the actor's per-state terms by the importance weights, normalised to mean 1 over the batch
+        (the critic losses take them normalised by the batch's largest weight; default True); False:
+        the actor averages the prioritized batch uniformly (sb3_dsach <= 0.3). The temperature loss
+        is not weighted in either case
     :param target_entropy: target entropy when learning ``ent_coef`` (``ent_coef = 'auto'``: ``-dim(A)``)
     :param actor_learning_rate: learning rate of the actor (float or schedule)
     :param alpha_learning_rate: learning rate of the entropy coefficient (float or schedule)

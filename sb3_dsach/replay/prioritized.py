@@ -49,7 +49,7 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecNormalize
 
-from sb3_dsach.replay.cost_buffers import CostReplayBuffer
+from sb3_dsach.replay.cost_buffers import CostReplayBuffer, costs_from_infos
 from sb3_dsach.replay.sum_tree import SumTree
 
 __all__ = ["EVENT_TYPES", "HierarchicalPrioritizedReplayBuffer", "PrioritizedReplayBufferSamples"]
@@ -190,7 +190,8 @@ class HierarchicalPrioritizedReplayBuffer(CostReplayBuffer):
         done: np.ndarray,
         infos: list[dict[str, Any]],
     ) -> None:
-        events = self.events_from_infos(infos)  # validate before anything is written
+        events = self.events_from_infos(infos)  # validate before anything is written,
+        costs_from_infos(infos, self.n_envs)  # the costs too: a refused add leaves the trees as they were
         slots = self.pos * self.n_envs + np.arange(self.n_envs)
         if self.full:  # the slots being overwritten leave their type's tree
             old = self.event_types[self.pos]

@@ -159,10 +159,12 @@ class _CompactReplayBuffer:
 
     SB3 preallocates every per-transition array at ``buffer_size`` rows (1e6 x 93 floats, twice,
     for multilane-v0), and pickling the buffer writes all of them even when a few thousand rows
-    are filled. Until the buffer is full, this keeps only rows ``[:pos]`` of every array whose
-    first axis is ``buffer_size`` (observations, actions, rewards, costs, event types, ...; dicts
-    of such arrays too) and records the full shapes, so that :func:`_expand_buffer` rebuilds the
-    buffer exactly (unused rows are zeros, as after allocation).
+    are filled. Until the buffer is full, this keeps only rows ``[:pos]`` of every per-row array,
+    shape ``(buffer_size, n_envs, ...)`` (observations, actions, rewards, costs, event types, ...;
+    dicts of such arrays too), and records the full shapes, so that :func:`_expand_buffer`
+    rebuilds the buffer exactly (unused rows are zeros, as after allocation). An array that only
+    happens to have ``buffer_size`` entries (the prioritized buffer's ``type_counts`` at a buffer
+    of 4 rows) is not per-row and is kept whole.
     """
 
     def __init__(self, buffer: ReplayBuffer):
@@ -170,18 +172,16 @@ class _CompactReplayBuffer:
         self.buffer = copy.copy(buffer)
         if buffer.full:
             return
-        rows, used = buffer.buffer_size, buffer.pos
+        rows, used, n_envs = buffer.buffer_size, buffer.pos, buffer.n_envs
+
+        def per_row(value: Any) -> bool:
+            return isinstance(value, np.ndarray) and value.ndim >= 2 and value.shape[:2] == (rows, n_envs)
+
         for name, value in vars(buffer).items():
-            if isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == rows:
+            if per_row(value):
                 self.shapes[name] = (value.shape, value.dtype)
                 setattr(self.buffer, name, value[:used])
-            elif (
-                isinstance(value, dict)
-                and value
-                and all(
-                    isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == rows for v in value.values()
-                )
-            ):
+            elif isinstance(value, dict) and value and all(per_row(v) for v in value.values()):
                 self.shapes[name] = {key: (v.shape, v.dtype) for key, v in value.items()}
                 setattr(self.buffer, name, {key: v[:used] for key, v in value.items()})
 
