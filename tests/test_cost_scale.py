@@ -86,6 +86,31 @@ def test_budget_gradient_is_the_hinge_gradient(trained: DSACH) -> None:
     hinge = th.relu(trained.policy.cost_value(obs, actions) - d).mean()
     ref = th.cat([g.reshape(-1) for g in th.autograd.grad(hinge, list(trained.actor.parameters()))])
     th.testing.assert_close(g_c, ref)
+    # a budget inside the batch's Q_c: the hinge is per state, so only the states over it count
+    th.manual_seed(4)
+    actions, _ = trained.actor.action_log_prob(obs)
+    q_c = trained.policy.cost_value(obs, actions).reshape(-1)
+    d = float(q_c.detach().median())
+    hinge = th.relu(q_c - d).mean()
+    params = list(trained.actor.parameters())
+    ref = th.cat([g.reshape(-1) for g in th.autograd.grad(hinge, params, retain_graph=True)])
+    th.manual_seed(4)
+    _, g_c, logs, _ = trained.actor_gradients(obs, cost_threshold=d)
+    assert 0.3 < float(logs["cost_over_budget"]) < 0.7
+    th.testing.assert_close(g_c, ref)
+    whole = th.cat([g.reshape(-1) for g in th.autograd.grad(q_c.mean(), params)])
+    assert not th.allclose(g_c, whole)  # a per-batch switch would give the whole batch's gradient
+
+
+def test_cost_scale_is_saved_with_the_model(trained: DSACH, tmp_path) -> None:
+    """A model loaded without its replay buffer (evaluation, the cost shield) keeps its cost unit."""
+    model = DSACH("MlpPolicy", cost_env(scale=566.5), seed=0, **SMALL)
+    model.learn(80)
+    assert model.cost_scale == pytest.approx(566.5) and model.cost_value_unit() == pytest.approx(566.5)
+    model.save(tmp_path / "m.zip")
+    loaded = DSACH.load(tmp_path / "m.zip", device="cpu")
+    assert loaded.cost_scale == pytest.approx(566.5) and loaded.cost_value_unit() == pytest.approx(566.5)
+    assert loaded.cost_threshold() == pytest.approx(model.cost_threshold())
 
 
 def test_actor_step_is_invariant_to_the_cost_units(monkeypatch: pytest.MonkeyPatch) -> None:

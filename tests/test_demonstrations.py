@@ -348,6 +348,10 @@ def test_append_demonstrations_grows_and_keeps_what_it_holds():
     np.testing.assert_allclose(act.numpy(), np.concatenate([a for _, a in pairs]), rtol=1e-6)
     with pytest.raises(ValueError, match="as many observations as actions: 2, 3"):
         model.append_demonstrations(np.zeros((2, 93)), np.zeros((3, 2)))
+    model.append_demonstrations(np.zeros((0, 93)), np.zeros((0, 2)))  # nothing new: the set stays
+    assert len(model.demonstrations[0]) == 1405
+    with pytest.raises(ValueError, match="got 0 pairs and holds none"):
+        _model(1).append_demonstrations(np.zeros((0, 93)), np.zeros((0, 2)))
 
 
 def test_driver_labels_refuse_what_they_cannot_label():

@@ -138,8 +138,11 @@ def test_projected_scope_keeps_the_over_budget_states_reward_part(trained: DSACH
     assert not th.allclose(g_r, dropped.reward)
 
 
-def test_the_projected_scope_reaches_the_actor_step(monkeypatch) -> None:
-    model = DSACH("MlpPolicy", cost_env(), seed=0, cost_gradient_scope="state_projected", **SMALL)
+@pytest.mark.parametrize(
+    "scope, flags", [("state_projected", (True, True)), ("state", (True, False)), ("batch", (False, False))]
+)
+def test_the_scope_reaches_the_actor_step(monkeypatch, scope, flags) -> None:
+    model = DSACH("MlpPolicy", cost_env(), seed=0, cost_gradient_scope=scope, **SMALL)
     seen = []
     original = model.actor_gradients
 
@@ -149,7 +152,7 @@ def test_the_projected_scope_reaches_the_actor_step(monkeypatch) -> None:
 
     monkeypatch.setattr(model, "actor_gradients", spy)
     model.learn(80)
-    assert seen and set(seen) == {(True, True)}
+    assert seen and set(seen) == {flags}
 
 
 def test_the_actor_step_uses_the_scope(trained: DSACH) -> None:

@@ -8,7 +8,8 @@ With ``e = mu(s) - a_d`` (the policy's deterministic action minus the demonstrat
 All weights 1 is DDPGfD's ``mean ||mu(s) - a_d||^2``. A weight ``k > 1`` on a dimension makes
 overshooting the demonstrated action there cost ``k`` times more than undershooting it, so
 that where the demonstrations differ in states the policy cannot tell apart, the fit is the
-``k / (1 + k)`` expectile from below (the lower one) of their actions, not their mean:
+``1 / (1 + k)`` expectile of their actions (a low one: labels 0 and 1, equally often, with
+``k = 4`` fit 0.2), not their mean:
 on multilane-v0's first action (the change of the longitudinal acceleration) "brake where
 the driver might brake" rather than "brake as much as the driver does on average".
 """

@@ -232,6 +232,8 @@ class DSACH(CostCriticDSAC):
         if len(obs) != len(act):
             raise ValueError(f"demonstrations need as many observations as actions: {len(obs)}, {len(act)}")
         n_old = 0 if self.demonstrations is None else len(self.demonstrations[0])
+        if n_old == 0 and len(obs) == 0:  # an empty set would fail later, deep inside the actor step
+            raise ValueError("append_demonstrations got 0 pairs and holds none: give at least one pair")
         n_new = n_old + len(obs)
         store = self._demonstration_store
         if store is None or len(store[0]) < n_new:
