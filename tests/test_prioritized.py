@@ -213,3 +213,70 @@ def test_algorithms_train_with_hierarchical_replay_and_refresh_priorities(algo_n
     restored = model.replay_buffer
     np.testing.assert_array_equal(restored.trees[0].tree, buf.trees[0].tree)
     assert restored.type_counts.tolist() == buf.type_counts.tolist()
+
+
+def test_a_critic_step_weights_its_loss_and_refreshes_the_sampled_slots_from_the_reward_twins(monkeypatch):
+    import gymnasium as gym
+
+    import sb3_dsach.dsac.dsac as dsac_module
+    from sb3_dsach import DSACH
+    from sb3_dsach.wrappers import PendulumCostWrapper
+
+    model = DSACH(
+        "MlpPolicy",
+        PendulumCostWrapper(gym.make("Pendulum-v1")),
+        replay_buffer_class=HierarchicalPrioritizedReplayBuffer,
+        replay_buffer_kwargs={"default_event": "normal"},
+        policy_kwargs=dict(net_arch=[16]),
+        learning_starts=50,
+        batch_size=16,
+        buffer_size=500,
+        seed=0,
+        device="cpu",
+    )
+    model.learn(150)  # the priorities differ by now, so do the importance weights
+    buf, seen = model.replay_buffer, {}
+    sample, loss, update = buf.sample, dsac_module.dsac_t_critic_loss, buf.update_priorities
+
+    def spy_sample(*args, **kwargs):
+        seen["batch"] = sample(*args, **kwargs)
+        return seen["batch"]
+
+    def spy_loss(mean, std, target_q, *args, **kwargs):
+        seen["mean"], seen["target_q"], seen["weights"] = mean.detach().clone(), target_q, kwargs["weights"]
+        return loss(mean, std, target_q, *args, **kwargs)
+
+    def spy_update(indices, td_squared):
+        seen["indices"], seen["td_squared"] = np.asarray(indices), td_squared
+        return update(indices, td_squared)
+
+    monkeypatch.setattr(buf, "sample", spy_sample)
+    monkeypatch.setattr(dsac_module, "dsac_t_critic_loss", spy_loss)
+    monkeypatch.setattr(buf, "update_priorities", spy_update)
+    model.train(gradient_steps=1, batch_size=16)
+    batch = seen["batch"]
+    weights = batch.weights.reshape(-1)
+    assert weights.std() > 0  # not a uniform batch
+    np.testing.assert_array_equal(seen["weights"].numpy(), weights.numpy())  # the critic loss is weighted
+    np.testing.assert_array_equal(seen["indices"], batch.indices)  # the sampled slots get the refresh
+    # the indicator: the squared TD error of the reward twins only (DSACH's cost twins are left out)
+    r = model.policy.reward_members
+    target = np.broadcast_to(seen["target_q"].numpy(), seen["mean"].shape)
+    by_hand = ((seen["mean"].numpy()[r] - target[r]) ** 2).mean(axis=0)
+    np.testing.assert_allclose(seen["td_squared"].numpy(), by_hand, rtol=1e-5)
+    all_twins = ((seen["mean"].numpy() - target) ** 2).mean(axis=0)
+    assert not np.allclose(by_hand, all_twins)
+    # each slot is in one type's tree; a slot drawn twice keeps its last draw's value
+    last = {int(slot): i for i, slot in enumerate(batch.indices)}
+    slots, rows = np.array(list(last)), np.array(list(last.values()))
+    leaves = sum(tree[slots] for tree in buf.trees)
+    np.testing.assert_allclose(leaves, (np.sqrt(by_hand[rows]) + buf.priority_eps) ** 0.6, rtol=1e-5)
+
+
+def test_new_transitions_enter_with_the_largest_priority_in_priority_units():
+    buf = make_buffer(["normal"] * 2, size=4)  # |delta|^0.6
+    buf.update_priorities(np.array([0]), np.array([2500.0]))  # delta^2 = 2500: |delta| = 50
+    assert buf.max_priority == pytest.approx((50.0 + buf.priority_eps) ** 0.6)
+    buf.update_priorities(np.array([0]), np.array([1.0]))  # the slot falls, the running max stays
+    buf.add(np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 2)), np.zeros(1), np.array([False]), [{"cost": 0.0, "event": "normal"}])
+    assert buf.trees[0][np.array([2])][0] == pytest.approx(50.0**0.6, rel=1e-6)
