@@ -108,6 +108,34 @@ def test_target_update_schedule(schedule):
         DSAC("MlpPolicy", pendulum(), actor_importance_weights=1, **SMALL)
 
 
+@pytest.mark.parametrize("schedule", ["actor", "critic"])
+@pytest.mark.parametrize("interval", [1, 2])
+def test_target_updates_count_and_tau_under_each_schedule(monkeypatch, schedule, interval):
+    import sb3_dsach.dsac.dsac as dsac_module
+
+    model = DSAC(
+        "MlpPolicy", pendulum(), tau=0.3, policy_delay=3, target_update_interval=interval,
+        target_update_schedule=schedule, **SMALL,
+    )  # fmt: skip
+    model.learn(64)  # fill past learning_starts
+    critic_ids = {id(p) for p in model.critic_target.parameters()}
+    actor_ids = {id(p) for p in model.actor_target.parameters()}
+    calls = []
+
+    def spy(params, target_params, tau):
+        ids = {id(p) for p in target_params}
+        calls.append((bool(ids & critic_ids), bool(ids & actor_ids), tau))
+
+    monkeypatch.setattr(dsac_module, "polyak_update", spy)
+    model._n_updates = model._n_actor_updates = 0
+    model.train(12, 32)  # 12 critic steps, 4 actor steps
+    critic_moves = sum(c for c, _, _ in calls)
+    actor_moves = sum(a for _, a, _ in calls)
+    assert {tau for *_, tau in calls} == {0.3}
+    assert actor_moves == 4 // interval  # the actor target moves with the actor, both schedules
+    assert critic_moves == (12 // interval if schedule == "critic" else 4 // interval)
+
+
 @pytest.mark.parametrize("scale_entropy", [False, True])
 def test_dsaclag_divides_only_the_q_terms_by_one_plus_lambda(scale_entropy):
     model = DSACLag("MlpPolicy", pendulum(), lagrangian_init=9.0, scale_entropy=scale_entropy, **SMALL)
