@@ -340,6 +340,19 @@ def test_time_limit_truncates():
         assert truncated == (k == 9)
 
 
+def test_a_long_time_limit_truncates_on_its_own_step():
+    # a running sum of 0.1 s steps falls 1e-9 short of 2305 s at step 23 050: the limit counts steps
+    config = {"duration": 2305.0, "junctions": 0, "flow_range": [0, 0], "crossing_traffic": False}
+    e = gym.make("multilane-v0", config=config).unwrapped
+    e.reset(seed=0)
+    brake, steps, truncated = np.array([-1.0, 0.0], dtype=np.float32), 0, False
+    while not truncated:
+        _, _, terminated, truncated, _ = e.step(brake)
+        assert not terminated
+        steps += 1
+    assert steps == 23_050 and e.time == 2305.0
+
+
 def test_arrival_can_be_terminal_as_in_the_spec():
     env = gym.make("multilane-v0", config={"junctions": 0, "arrival_terminates": True}).unwrapped
     env.reset(seed=0)

@@ -181,6 +181,7 @@ def test_evaluate_cli_runs_the_scripted_driver(tmp_path):
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["episodes"] == 2 and metrics["collision_rate"] == 0.0
     assert metrics["algo"] == "scripted-idm" and metrics["model"] == "scripted:idm"
+    assert metrics["reference_selection"] is False  # a scripted driver has no critics to rank lanes with
     pooled = tmp_path / "pool"
     assert main(["--scripted", "idm", "--episodes", "2", "--n-envs", "2", "--out", str(pooled), "--no-progress"]) == 0
     again = json.loads((pooled / "metrics.json").read_text())

@@ -195,3 +195,36 @@ def test_long_route_config_builds_a_12_km_route():
         assert env.unwrapped.config["reference_redraw_rate"] == 0.0
     finally:
         env.close()
+    default = evaluation_config(long_route=True)
+    assert (default["junctions"], default["duration"]) == (20, 3000)
+    # worked out from the overrides: twice 12 km at the lowest desired speed, 5 m/s here
+    slower = evaluation_config(long_route=True, overrides={"desired_speed_range": [5.0, 15.0]})
+    assert slower["duration"] == 4800
+    wider = evaluation_config(long_route=True, overrides={"junction_spacing": [300.0, 1200.0]})
+    assert wider["junctions"] == int((12_000 - 250) // 1200) + 1
+    assert evaluation_config(long_route=True, overrides={"duration": 100.0})["duration"] == 100.0
+
+
+class DropsInfoKey(gym.Wrapper):
+    def __init__(self, env, key):
+        super().__init__(env)
+        self.key = key
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return obs, reward, terminated, truncated, {k: v for k, v in info.items() if k != self.key}
+
+
+@pytest.mark.parametrize("key", ["crashed", "out_of_area", "arrived"])
+def test_an_env_without_an_outcome_key_is_refused_not_counted_as_a_time_out(key):
+    env = DropsInfoKey(gym.make("multilane-v0", config={**EMPTY_ROAD, "duration": 0.5}), key)
+    with pytest.raises(KeyError, match=f"env info has no '{key}'"):
+        evaluate_policy_scenarios(full_throttle_straight, n_episodes=1, env=env, progress=False)
+
+
+def test_bad_evaluation_arguments_are_one_line_errors():
+    with pytest.raises(ValueError, match="max_steps must be an integer >= 1 or None, got 0"):
+        evaluate_policy_scenarios(full_throttle_straight, n_episodes=1, max_steps=0, progress=False)
+    env = gym.make("multilane-v0")
+    with pytest.raises(ValueError, match="env= reuses one env, so it needs n_envs=1, got n_envs=2"):
+        evaluate_policy_scenarios(full_throttle_straight, n_episodes=2, env=env, n_envs=2, progress=False)

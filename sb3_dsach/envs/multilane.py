@@ -208,8 +208,8 @@ class MultiLaneEnv(AbstractEnv):
         tr = self.traffic
         tr.set_ego(y, u)
         tr.step((x, y, u * math.cos(phi) - v * math.sin(phi), self._ego_length, self.v_ref))
-        self.time += self._dt
         self.steps += 1
+        self.time = self.steps * self._dt  # not a running sum: 30 000 x 0.1 s ends at 3000 s, not one step later
         if self._redraw_p > 0.0 and self.np_random.random() < self._redraw_p:
             self.ref_lane = self._draw_reference_lane()
         obs, info = self._evaluate(self.a_x - self.a_x_prev, self.delta - self.delta_prev, 1.0)

@@ -277,8 +277,8 @@ class MultiLaneVecEnv(VecEnv):
         self.traffic.step(
             x, y, u * np.cos(phi) - v * np.sin(phi), u, np.full(n, self._ego_length), self.v_ref
         )
-        self.time += dt
         self.steps += 1
+        self.time = self.steps * dt  # as the single env: no drift of a running sum
         # the reference lane is redrawn per scene from the scene's own generator (as the single env)
         for i in np.flatnonzero(self._redraw_p > 0.0):
             shell = self.shells[i]

@@ -16,7 +16,7 @@ from sb3_dsach.workflow.cli_options import (
 )
 from sb3_dsach.workflow.evaluation.metrics import format_metrics
 from sb3_dsach.workflow.evaluation.results import write_results
-from sb3_dsach.workflow.evaluation.runner import evaluate_policy_scenarios
+from sb3_dsach.workflow.evaluation.runner import evaluate_policy_scenarios, uses_reference_selection
 from sb3_dsach.workflow.evaluation.scenarios import HELD_OUT_SEED_BASE, evaluation_config, held_out_seeds
 from sb3_dsach.workflow.registry import algorithm_name
 
@@ -53,7 +53,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--selection-cost-weight", "--cost-weight", dest="selection_cost_weight", type=float, default=None,
-        help="lambda of the lane ranking Q_r - lambda Q_c (default: the model's, DSAC-H's cost_weight)",
+        help="lambda of the lane ranking Q_r - lambda Q_c, Q_c in the critic's units (for a DSAC-H with "
+        "normalize_cost: units of its largest training cost); default: the model's, DSAC-H's cost_weight",
     )  # fmt: skip
     add_cost_shield_argument(parser)
     add_model_run_arguments(parser)
@@ -106,7 +107,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "model": model_name,
         "algo": algo,
         "seeds": [held_out_seeds(args.episodes, args.seed_base)[0], args.seed_base + args.episodes - 1],
-        "reference_selection": not args.no_reference_selection,
+        "reference_selection": uses_reference_selection(model, not args.no_reference_selection),
         "cost_shield_budget": args.cost_shield,
         "env_config": config,
         "wall_time_s": round(time.time() - start, 2),

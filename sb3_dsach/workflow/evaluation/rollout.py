@@ -115,9 +115,9 @@ def rollout_episode(
                 "pref_right": values["right"],
                 "shielded": bool(getattr(agent, "last_shielded", False)),  # a cost shield replaced the action
                 "n_vehicles": int(getattr(env.unwrapped, "n_vehicles", -1)),
-                "crashed": bool(info.get("crashed", False)),
-                "out_of_area": bool(info.get("out_of_area", False)),
-                "arrived": bool(info.get("arrived", False)),
+                "crashed": bool(_info_float(info, "crashed")),  # no key, no silent "it did not crash"
+                "out_of_area": bool(_info_float(info, "out_of_area")),
+                "arrived": bool(_info_float(info, "arrived")),
                 "terminated": bool(terminated),
                 "truncated": bool(truncated or (hit_limit and not terminated)),
             }

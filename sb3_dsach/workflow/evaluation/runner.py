@@ -37,7 +37,9 @@ class EvaluationResult:
     records: list[dict[str, Any]] = field(repr=False)
 
 
-def _wants_selection(agent: Agent, reference_selection: bool) -> bool:
+def uses_reference_selection(agent: Agent, reference_selection: bool) -> bool:
+    """Whether an evaluation of ``agent`` chooses references: asked for, and an SB3 model (a
+    scripted or callable agent has no critics to rank the lanes)."""
     return bool(reference_selection) and hasattr(agent, "policy")
 
 
@@ -122,8 +124,12 @@ def evaluate_policy_scenarios(
         raise ValueError("seeds is empty: evaluate at least one episode")
     if int(n_envs) != n_envs or n_envs < 1:
         raise ValueError(f"n_envs must be an integer >= 1, got {n_envs!r}")
+    if max_steps is not None and (int(max_steps) != max_steps or max_steps < 1):
+        raise ValueError(f"max_steps must be an integer >= 1 or None, got {max_steps!r}")
+    if env is not None and n_envs > 1:
+        raise ValueError(f"env= reuses one env, so it needs n_envs=1, got n_envs={n_envs}")
     config = fit_observation(agent, dict(env_config) if env_config is not None else evaluation_config())
-    selection = _wants_selection(agent, reference_selection)
+    selection = uses_reference_selection(agent, reference_selection)
     from tqdm.auto import tqdm
 
     bar = tqdm(total=len(seeds), unit="episode", desc="evaluate", disable=not progress, file=sys.stderr)

@@ -30,14 +30,18 @@ def evaluation_config(long_route: bool = False, overrides: dict[str, Any] | None
     """Env config for evaluation.
 
     Random reference redraws are off (the reference changes only through reference
-    selection). ``long_route`` sets ``route_length`` to 12 km with as many junctions
-    per km as the default scene and a ``duration`` that leaves room to start from
-    standstill and follow slow traffic: twice the time the route takes at the lowest
-    desired speed. ``overrides`` are applied last.
+    selection). ``long_route`` sets ``route_length`` to 12 km with as many junctions as surely
+    fit (the first within ``first_junction_range``, the others at most ``junction_spacing[1]``
+    apart: 20 on the default scene, so about 1.7 per km against the training scene's 2.5, and
+    the route's last 3 km or so have none) and a ``duration`` that leaves room to start from
+    standstill and follow slow traffic: twice the time the route takes at the lowest desired
+    speed (3000 s on the default scene). Both are worked out from the config with
+    ``overrides`` applied, and ``overrides`` are applied last, so an explicit ``junctions`` or
+    ``duration`` wins.
     """
     from sb3_dsach.envs.multilane import MultiLaneEnv
 
-    default = MultiLaneEnv.default_config()
+    default = {**MultiLaneEnv.default_config(), **(overrides or {})}
     config: dict[str, Any] = {"reference_redraw_rate": 0.0}
     if long_route:
         config["route_length"] = LONG_ROUTE_LENGTH
