@@ -337,6 +337,19 @@ def test_the_drivers_desired_acceleration_is_the_one_its_action_reaches_for():
         env.step(action)
 
 
+def test_cloning_with_a_normalised_env_is_refused():
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    env = VecNormalize(DummyVecEnv([lambda: gym.make("multilane-v0", config=CONFIG)]))
+    model = DSACH(
+        "MlpPolicy", env, buffer_size=200, learning_starts=10, batch_size=16, policy_kwargs={"net_arch": [16]},
+        device="cpu", seed=0, demonstration_weight=1.0,
+    )  # fmt: skip
+    model.set_demonstrations(np.zeros((4, 93)), np.zeros((4, 2)))
+    with pytest.raises(ValueError, match="with a VecNormalize env is not supported"):
+        model.learn(20)
+
+
 def test_append_demonstrations_grows_and_keeps_what_it_holds():
     model = _model(1)
     rng = np.random.default_rng(0)

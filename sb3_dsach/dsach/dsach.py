@@ -388,6 +388,12 @@ class DSACH(CostCriticDSAC):
             and not _feeds_demonstrations(callback)
         ):
             raise ValueError(self._no_demonstrations_message())  # the term would silently be off
+        if float(getattr(self, "demonstration_weight", 0.0)) > 0.0 and self.get_vec_normalize_env() is not None:
+            # the actor sees normalised observations, the stored demonstrations are raw ones
+            raise ValueError(
+                f"demonstration_weight={self.demonstration_weight!r} with a VecNormalize env is not supported: "
+                "the demonstrated observations are not normalised; train without VecNormalize or set demonstration_weight=0"
+            )
         return super().learn(
             total_timesteps=total_timesteps,
             callback=callback,
