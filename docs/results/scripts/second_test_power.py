@@ -11,8 +11,9 @@ retrained dsaclag_tuned seed 0 has 1 in 128 km, because it waits (0.9 m/s). The 
 - the fewest collisions seed 0 would have needed in its 128 km to meet the condition, and the km
   a chosen arm with no collision at all would need against seed 0's 1 in 128 km;
 - the power of the condition (the chance of p < 0.025) for two true rates of that arm (seed 0's
-  own estimate and the pooled arm's) and three distances it is made to drive. Two cases: the chosen arm's 2 in 1185 km held fixed, as the test
-  had them, and a fresh draw of both arms at the chosen arm's measured rate;
+  own estimate and the pooled arm's) and three distances it is made to drive. Two cases: the
+  chosen arm's 2 in 1185 km held fixed, as the test had them, and a fresh draw of both arms at
+  the chosen arm's measured rate;
 - how many km of seed 0's driving 80 % power needs, and the hours of scoring that takes. The hours
   use seed 0's own scoring speed: km per wall-clock second of its 50 long routes, 2 envs.
 
@@ -139,10 +140,8 @@ def km_for_power(
 def main() -> None:
     arms = pooled()
     chosen_events, chosen_km = arms[DEMONSTRATIONS_ARM]["long"]
-    alone = pooled([r for r in RUNS if r[0] == FULL_EXPOSURE_LAG_ARM and r[1] == UNSEEN_SEED])
-    seed_events, seed_km = alone[FULL_EXPOSURE_LAG_ARM]["long"]
-    long_path = next(r[4] for r in RUNS if r[0] == FULL_EXPOSURE_LAG_ARM and r[1] == UNSEEN_SEED)
-    long = read(long_path)
+    long = read(next(r[4] for r in RUNS if r[0] == FULL_EXPOSURE_LAG_ARM and r[1] == UNSEEN_SEED))
+    seed_events, seed_km = int(long["collisions"]), float(long["km_driven"])
     km_per_hour = 3600.0 * float(long["km_driven"]) / float(long["wall_time_s"])
     pooled_events, pooled_km = arms[FULL_EXPOSURE_LAG_ARM]["long"]
     chosen_rate = chosen_events / chosen_km
