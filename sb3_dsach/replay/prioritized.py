@@ -49,7 +49,7 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecNormalize
 
-from sb3_dsach.replay.cost_buffers import CostReplayBuffer, costs_from_infos
+from sb3_dsach.replay.cost_buffers import CostReplayBuffer
 from sb3_dsach.replay.sum_tree import SumTree
 
 __all__ = ["EVENT_TYPES", "HierarchicalPrioritizedReplayBuffer", "PrioritizedReplayBufferSamples"]
@@ -190,16 +190,16 @@ class HierarchicalPrioritizedReplayBuffer(CostReplayBuffer):
         done: np.ndarray,
         infos: list[dict[str, Any]],
     ) -> None:
-        events = self.events_from_infos(infos)  # validate before anything is written,
-        costs_from_infos(infos, self.n_envs)  # the costs too: a refused add leaves the trees as they were
-        slots = self.pos * self.n_envs + np.arange(self.n_envs)
-        if self.full:  # the slots being overwritten leave their type's tree
-            old = self.event_types[self.pos]
+        events = self.events_from_infos(infos)  # validate before anything is written
+        pos, overwrites = self.pos, self.full
+        slots = pos * self.n_envs + np.arange(self.n_envs)
+        # the costs are checked here, before any row is written: a refused add leaves the trees as they were
+        super().add(obs, next_obs, action, reward, done, infos)
+        if overwrites:  # the slots being overwritten leave their type's tree
+            old = self.event_types[pos]
             for k in np.unique(old):
                 self.trees[k].update(slots[old == k], np.zeros(int(np.sum(old == k))))
             np.subtract.at(self.type_counts, old, 1)
-        pos = self.pos
-        super().add(obs, next_obs, action, reward, done, infos)
         self.event_types[pos] = events
         for k in np.unique(events):
             mask = events == k
