@@ -41,17 +41,17 @@ def evaluation_config(long_route: bool = False, overrides: dict[str, Any] | None
     """
     from sb3_dsach.envs.multilane import MultiLaneEnv
 
-    default = {**MultiLaneEnv.default_config(), **(overrides or {})}
+    base = {**MultiLaneEnv.default_config(), **(overrides or {})}  # the scene the route is built on
     config: dict[str, Any] = {"reference_redraw_rate": 0.0}
     if long_route:
         config["route_length"] = LONG_ROUTE_LENGTH
-        if default.get("junctions"):
+        if base.get("junctions"):
             # as many junctions as surely fit: the first within first_junction_range, then at most
             # junction_spacing[1] apart
-            first = float(default.get("first_junction_range", (0.0, 0.0))[1])
-            spacing = float(default.get("junction_spacing", (500.0, 500.0))[1])
+            first = float(base.get("first_junction_range", (0.0, 0.0))[1])
+            spacing = float(base.get("junction_spacing", (500.0, 500.0))[1])
             config["junctions"] = int((LONG_ROUTE_LENGTH - first) // spacing) + 1
-        v_low = float(default.get("desired_speed_range", (8.0, 15.0))[0])
+        v_low = float(base.get("desired_speed_range", (8.0, 15.0))[0])
         config["duration"] = math.ceil(2.0 * LONG_ROUTE_LENGTH / max(v_low, 1.0))
     config.update(overrides or {})
     return config
